@@ -1,0 +1,2 @@
+"""bjadwa agents: policies on top of the env — the planner expert, evaluation, RL training and
+behaviour cloning."""
