@@ -8,11 +8,13 @@ from planners.api import METHODS, get_planner, plan
 from planners.geometry import count_turns, path_length, segment_is_free, supercover, validate_path
 from planners.grid import GridMap
 from planners.movingai import Scenario, load_scenarios, map_for_scenario, read_map
+from planners.obstacles import MovingObstacles
 from planners.result import PlanResult
 from planners.vehicle import VehicleParams
 
 __all__ = [
     "METHODS",
+    "MovingObstacles",
     "GridMap",
     "PlanResult",
     "Scenario",
