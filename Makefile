@@ -26,7 +26,7 @@ lint: install-dev
 
 test: install-dev
 	$(PY) -m ruff check .
-	SDL_VIDEODRIVER=dummy MPLBACKEND=Agg $(PY) -m pytest -n 2 --nbmake tests notebooks
+	SDL_VIDEODRIVER=dummy MPLBACKEND=Agg BJADWA_QUICK=1 $(PY) -m pytest -n 2 --nbmake tests notebooks
 
 bench: install-dev
 	$(PY) benchmarks/planning.py
