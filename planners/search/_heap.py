@@ -1,16 +1,17 @@
-"""A binary min-heap on preallocated arrays, for the compiled searches.
+"""Min-heaps on preallocated arrays, for the compiled searches (lazy deletion: stale entries are
+skipped by the caller, so no decrease-key).
 
-Entries are ``(key, tie, node)``: ordered by ``key`` then by ``tie`` (smaller first). A* passes
-``key = f = g + h`` and ``tie = h``, so among equal ``f`` the entry with the larger ``g`` (the one
-nearer the goal) comes first — the tie-breaking that keeps A* from expanding whole plateaus of
-equal ``f``. Stale entries are skipped by the caller (lazy deletion), so the heap never needs
-decrease-key.
+* ``heap4_*`` — a 4-ary heap on one float key: the open list of A*, BA* and Theta*. Half the
+  depth of a binary heap and one comparison per level; tie-breaking is folded into the key
+  (``F - eps·G``, see ``astar.TIE_EPS``). ``heap4_pop`` returns ``(node, size)`` only — a
+  3-tuple return stopped numba from inlining it and cost about 30 % of A*'s time; read
+  ``keys[0]`` before popping for the top key.
+* ``heap_*`` — a binary heap on ``(key, tie, node)`` (ordered by ``key``, then smaller ``tie``),
+  kept with its original signatures for the BJA* kernel.
 
-Sifting moves a "hole" instead of swapping (one write per level instead of three), which is
-what makes the heap tight. The arrays have a fixed capacity; callers that may exceed it call
-:func:`heap_reserve` before pushing.
-
-Signatures (``heap_new``, ``heap_push``, ``heap_pop``) are shared with the BJA* kernel.
+Both sift a "hole" instead of swapping (one write per level instead of three). The arrays have
+a fixed capacity: size them for the worst case (a node is pushed at most once per closed
+neighbour, so ``moves × cells + 1``) — numba does not check bounds.
 """
 
 from __future__ import annotations
@@ -25,23 +26,6 @@ def heap_new(capacity: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     capacity = max(capacity, 16)
     return (np.empty(capacity, np.float64), np.empty(capacity, np.float64),
             np.empty(capacity, np.int64))
-
-
-@njit(cache=True)
-def heap_reserve(keys: np.ndarray, ties: np.ndarray, nodes: np.ndarray, size: int,
-                 extra: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Return heap arrays with room for ``size + extra`` entries (the same arrays if they fit,
-    else copies of twice the needed size holding the first ``size`` entries)."""
-    if size + extra <= keys.shape[0]:
-        return keys, ties, nodes
-    cap = 2 * (size + extra)
-    k2 = np.empty(cap, np.float64)
-    t2 = np.empty(cap, np.float64)
-    n2 = np.empty(cap, np.int64)
-    k2[:size] = keys[:size]
-    t2[:size] = ties[:size]
-    n2[:size] = nodes[:size]
-    return k2, t2, n2
 
 
 @njit(cache=True)
@@ -100,3 +84,62 @@ def heap_pop(keys: np.ndarray, ties: np.ndarray, nodes: np.ndarray, size: int) -
     ties[i] = lt
     nodes[i] = ln
     return key, node, size
+
+
+# --------------------------------------------------------------------------- 4-ary, one key
+
+
+@njit(cache=True)
+def heap4_new(capacity: int) -> tuple[np.ndarray, np.ndarray]:
+    """Empty 4-ary heap arrays ``(keys, nodes)`` with room for ``capacity`` entries."""
+    capacity = max(capacity, 16)
+    return np.empty(capacity, np.float64), np.empty(capacity, np.int32)
+
+
+@njit(cache=True)
+def heap4_push(keys: np.ndarray, nodes: np.ndarray, size: int, key: float, node: int) -> int:
+    """Push ``(key, node)`` and return the new size (the arrays must have room)."""
+    i = size
+    while i > 0:
+        parent = (i - 1) >> 2
+        pk = keys[parent]
+        if key < pk:
+            keys[i] = pk
+            nodes[i] = nodes[parent]
+            i = parent
+        else:
+            break
+    keys[i] = key
+    nodes[i] = node
+    return size + 1
+
+
+@njit(cache=True)
+def heap4_pop(keys: np.ndarray, nodes: np.ndarray, size: int) -> tuple:
+    """Pop the minimum: returns ``(node, new_size)`` (read ``keys[0]`` first for its key). The
+    heap must not be empty."""
+    node = nodes[0]
+    size -= 1
+    lk = keys[size]
+    ln = nodes[size]
+    i = 0
+    while True:
+        first = 4 * i + 1
+        if first >= size:
+            break
+        best = first
+        bk = keys[first]
+        last = min(first + 4, size)
+        for j in range(first + 1, last):
+            if keys[j] < bk:
+                bk = keys[j]
+                best = j
+        if bk < lk:
+            keys[i] = bk
+            nodes[i] = nodes[best]
+            i = best
+        else:
+            break
+    keys[i] = lk
+    nodes[i] = ln
+    return node, size

@@ -6,6 +6,12 @@
 
 ``dijkstra`` runs the same kernel with ``H = 0`` over any move set (8 or 24 neighbours); the test
 suite uses it as the optimality oracle.
+
+Speed (see ``benchmarks/planning.py``): the kernel runs on the padded flat grid of a
+:class:`~planners.search.workspace.Workspace` (no bounds checks; precomputed move offsets), its
+``g``/``parent`` buffers are reused across queries and reset lazily by a generation stamp, the
+open list is the hole-sifting binary heap of ``_heap.py`` with ties broken toward larger ``g``,
+and closed nodes are never reopened (optimal for a consistent heuristic).
 """
 
 from __future__ import annotations
@@ -15,11 +21,11 @@ import time
 import numpy as np
 from numba import njit
 
-from planners.geometry import segment_is_free
 from planners.grid import GridMap
 from planners.result import PlanResult
-from planners.search._heap import heap_new, heap_pop, heap_push
-from planners.search.neighbourhoods import MOVES_8, MOVES_24, move_costs
+from planners.search._heap import heap4_pop, heap4_push
+from planners.search.neighbourhoods import MOVES_8, MOVES_24, SQRT2
+from planners.search.workspace import PAD, SearchSide, Workspace, workspace
 
 H_ZERO, H_OCTILE, H_MANHATTAN, H_EUCLIDEAN = 0, 1, 2, 3
 HEURISTICS = {"zero": H_ZERO, "octile": H_OCTILE, "manhattan": H_MANHATTAN,
@@ -29,6 +35,7 @@ _SQRT2_M1 = np.sqrt(2.0) - 1.0
 
 @njit(cache=True)
 def heuristic(kind: int, x: int, y: int, gx: int, gy: int) -> float:
+    """``H(n)`` from ``(x, y)`` to ``(gx, gy)``: octile, Manhattan (Eq. 2), Euclidean (Eq. 3) or 0."""
     dx = abs(x - gx)
     dy = abs(y - gy)
     if kind == H_OCTILE:
@@ -41,92 +48,181 @@ def heuristic(kind: int, x: int, y: int, gx: int, gy: int) -> float:
 
 
 @njit(cache=True)
-def _search(blocked: np.ndarray, sx: int, sy: int, gx: int, gy: int, moves: np.ndarray,
-            costs: np.ndarray, hkind: int, weight: float):
-    h, w = blocked.shape
-    n = h * w
-    g = np.full(n, np.inf)
-    parent = np.full(n, -1, np.int64)
-    closed = np.zeros(n, np.bool_)
-    cap = n * moves.shape[0] + 1
-    keys, ties, nodes = heap_new(min(cap, 8 * n + 16))
-    size = 0
-    s = sy * w + sx
-    goal = gy * w + gx
+def move_is_free(free: np.ndarray, u: int, ptr: np.ndarray, check: np.ndarray, k: int) -> bool:
+    """The validity rule for move ``k`` from flat cell ``u``: every touched cell is free."""
+    for j in range(ptr[k], ptr[k + 1]):
+        if free[u + check[j]] == 0:
+            return False
+    return True
+
+
+#: tie-breaking toward larger G folded into the key: ``key = F - TIE_EPS·G``. Popping by this key
+#: instead of ``F`` can cost at most a relative ``TIE_EPS`` of optimality: the returned cost is
+#: at most ``C* / (1 - TIE_EPS)`` (a popped node ``u`` has ``F(u) - eps·G(u) <= F(n) - eps·G(n)``
+#: for the open node ``n`` on an optimal path, so ``F(u) <= C* + eps·G(u)``).
+TIE_EPS = 2.0**-30
+
+
+@njit(cache=True)
+def astar_kernel(free, wp, off, mdx, mdy, cost, ptr, check, s, t, hkind, weight,
+                 g, parent, stamp, gen, keys, nodes):
+    """A* from flat cell ``s`` to ``t`` over the moves of a ``MoveTable``, key ``F = G + weight·H``
+    (Eq. 1) with ties toward larger ``G``.
+
+    Buffers ``g``/``parent``/``stamp`` follow the workspace's generation convention (``stamp ==
+    gen`` open, ``gen + 1`` closed); the heap needs room for ``len(off) × cells + 1`` entries
+    (``SearchSide.heap``). Returns ``(found, expanded, generated)``.
+    """
+    closed = gen + 1
+    tx = t % wp
+    ty = t // wp
+    m = off.shape[0]
     g[s] = 0.0
-    size = heap_push(keys, ties, nodes, size, weight * heuristic(hkind, sx, sy, gx, gy), 0.0, s)
+    parent[s] = -1
+    stamp[s] = gen
+    size = heap4_push(keys, nodes, 0, weight * heuristic(hkind, s % wp, s // wp, tx, ty), s)
     expanded = 0
     generated = 1
-    eight = moves.shape[0] == 8
+    found = False
     while size > 0:
-        _, u, size = heap_pop(keys, ties, nodes, size)
-        if closed[u]:
-            continue
-        closed[u] = True
+        u, size = heap4_pop(keys, nodes, size)
+        if stamp[u] == closed:
+            continue                                            # stale entry (lazy deletion)
+        stamp[u] = closed
         expanded += 1
-        if u == goal:
+        if u == t:
+            found = True
             break
-        ux = u % w
-        uy = u // w
-        for k in range(moves.shape[0]):
-            vx = ux + moves[k, 0]
-            vy = uy + moves[k, 1]
-            if vx < 0 or vy < 0 or vx >= w or vy >= h:
+        ux = u % wp
+        uy = u // wp
+        gu = g[u]
+        for k in range(m):
+            if not move_is_free(free, u, ptr, check, k):
                 continue
-            if blocked[vy, vx]:
+            v = u + off[k]
+            sv = stamp[v]
+            if sv == closed:
                 continue
-            if eight:
-                if moves[k, 0] != 0 and moves[k, 1] != 0:
-                    if blocked[uy, vx] or blocked[vy, ux]:
-                        continue
-            elif not segment_is_free(blocked, ux, uy, vx, vy):
-                continue
-            v = vy * w + vx
-            if closed[v]:
-                continue
-            ng = g[u] + costs[k]
-            if ng < g[v]:
+            ng = gu + cost[k]
+            if sv != gen or ng < g[v]:
                 g[v] = ng
                 parent[v] = u
-                hv = heuristic(hkind, vx, vy, gx, gy)
-                if size >= keys.shape[0]:
-                    # grow the heap (rare: lazy deletion leaves stale entries)
-                    k2 = np.empty(2 * keys.shape[0], np.float64)
-                    t2 = np.empty(2 * keys.shape[0], np.float64)
-                    n2 = np.empty(2 * keys.shape[0], np.int64)
-                    k2[:size] = keys[:size]
-                    t2[:size] = ties[:size]
-                    n2[:size] = nodes[:size]
-                    keys, ties, nodes = k2, t2, n2
-                size = heap_push(keys, ties, nodes, size, ng + weight * hv, hv, v)
+                stamp[v] = gen
+                hv = heuristic(hkind, ux + mdx[k], uy + mdy[k], tx, ty)
+                size = heap4_push(keys, nodes, size, ng + weight * hv - TIE_EPS * ng, v)
                 generated += 1
-    if not closed[goal]:
-        return np.empty((0, 2), np.int64), np.inf, expanded, generated
-    count = 1
-    v = goal
-    while v != s:
-        v = parent[v]
+    return found, expanded, generated
+
+
+@njit(cache=True)
+def astar8_kernel(free, wp, s, t, hkind, weight, g, parent, stamp, gen, keys, nodes):
+    """:func:`astar_kernel` specialised to the 8-neighbourhood without corner cutting (a diagonal
+    step needs both orthogonal neighbours free: the validity rule for unit moves)."""
+    closed = gen + 1
+    tx = t % wp
+    ty = t // wp
+    off = np.array([1, -1, wp, -wp, wp + 1, wp - 1, -wp + 1, -wp - 1])
+    mdx = np.array([1, -1, 0, 0, 1, -1, 1, -1])
+    mdy = np.array([0, 0, 1, -1, 1, 1, -1, -1])
+    g[s] = 0.0
+    parent[s] = -1
+    stamp[s] = gen
+    size = heap4_push(keys, nodes, 0, weight * heuristic(hkind, s % wp, s // wp, tx, ty), s)
+    expanded = 0
+    generated = 1
+    found = False
+    while size > 0:
+        u, size = heap4_pop(keys, nodes, size)
+        if stamp[u] == closed:
+            continue                                            # stale entry (lazy deletion)
+        stamp[u] = closed
+        expanded += 1
+        if u == t:
+            found = True
+            break
+        ux = u % wp
+        uy = u // wp
+        gu = g[u]
+        east = free[u + 1]
+        west = free[u - 1]
+        south = free[u + wp]
+        north = free[u - wp]
+        for k in range(8):
+            v = u + off[k]
+            if free[v] == 0:
+                continue
+            if k == 4 and not (east and south):
+                continue                                        # no corner cutting
+            if k == 5 and not (west and south):
+                continue
+            if k == 6 and not (east and north):
+                continue
+            if k == 7 and not (west and north):
+                continue
+            ng = gu + (1.0 if k < 4 else SQRT2)
+            sv = stamp[v]
+            if sv == closed:
+                continue
+            if sv != gen or ng < g[v]:
+                g[v] = ng
+                parent[v] = u
+                stamp[v] = gen
+                hv = heuristic(hkind, ux + mdx[k], uy + mdy[k], tx, ty)
+                size = heap4_push(keys, nodes, size, ng + weight * hv - TIE_EPS * ng, v)
+                generated += 1
+    return found, expanded, generated
+
+
+@njit(cache=True)
+def trace_path(parent: np.ndarray, t: int, wp: int, pad: int) -> np.ndarray:
+    """Follow ``parent`` from flat cell ``t`` back to the root (parent -1): ``(N, 2)`` cells, root first."""
+    count = 0
+    v = t
+    while v != -1:
         count += 1
-    path = np.empty((count, 2), np.int64)
-    v = goal
-    for i in range(count - 1, -1, -1):
-        path[i, 0] = v % w
-        path[i, 1] = v // w
         v = parent[v]
-    return path, g[goal], expanded, generated
+    path = np.empty((count, 2), np.int64)
+    v = t
+    for i in range(count - 1, -1, -1):
+        path[i, 0] = v % wp - pad
+        path[i, 1] = v // wp - pad
+        v = parent[v]
+    return path
+
+
+def run_astar(ws: Workspace, side: SearchSide, start: tuple[int, int], goal: tuple[int, int],
+              moves: np.ndarray, hkind: int, weight: float) -> tuple[np.ndarray, float, int, int]:
+    """One A* query on a workspace: ``(path cells or empty, cost, expanded, generated)``."""
+    s, t = ws.index(start), ws.index(goal)
+    gen = side.next_gen()
+    keys, nodes = side.heap(len(moves))
+    if moves is MOVES_8:
+        found, expanded, generated = astar8_kernel(
+            ws.free, ws.wp, s, t, hkind, weight, side.g, side.parent, side.stamp, gen, keys, nodes)
+    else:
+        mt = ws.moves(moves)
+        found, expanded, generated = astar_kernel(
+            ws.free, ws.wp, mt.off, mt.dx, mt.dy, mt.cost, mt.ptr, mt.check, s, t, hkind, weight,
+            side.g, side.parent, side.stamp, gen, keys, nodes)
+    if not found:
+        return np.empty((0, 2), np.int64), float("inf"), expanded, generated
+    return trace_path(side.parent, t, ws.wp, PAD), float(side.g[t]), expanded, generated
+
+
+def no_path_reason(start: tuple[int, int], goal: tuple[int, int]) -> str:
+    return (f"no path from {tuple(start)} to {tuple(goal)}: the goal is not reachable "
+            "(the search exhausted the start's connected region)")
 
 
 def _run(grid: GridMap, start, goal, moves, hkind: int, weight: float, method: str) -> PlanResult:
-    costs = move_costs(moves)
+    ws = workspace(grid)
     t0 = time.perf_counter()
-    path, cost, expanded, generated = _search(
-        grid.blocked, start[0], start[1], goal[0], goal[1], moves, costs, hkind, weight)
+    path, cost, expanded, generated = run_astar(ws, ws.side(0), start, goal, moves, hkind, weight)
     dt = time.perf_counter() - t0
     if len(path) == 0:
-        return PlanResult.failure(
-            f"no path from {tuple(start)} to {tuple(goal)}: the goal is not reachable",
-            method=method, expanded=expanded, generated=generated, time_s=dt)
-    return PlanResult(True, path, expanded, generated, dt, "ok", method, {"cost": float(cost)})
+        return PlanResult.failure(no_path_reason(start, goal), method=method, expanded=expanded,
+                                  generated=generated, time_s=dt)
+    return PlanResult(True, path, expanded, generated, dt, "ok", method, {"cost": cost})
 
 
 def astar(grid: GridMap, start: tuple[int, int], goal: tuple[int, int],

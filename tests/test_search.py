@@ -1,0 +1,186 @@
+"""Unit tests of the global-search core: heaps, move tables, A*, Dijkstra, BA*, Floyd-A*, Theta*."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planners import GridMap, plan, segment_is_free, validate_path
+from planners.search._heap import heap4_new, heap4_pop, heap4_push, heap_new, heap_pop, heap_push
+from planners.search.astar import move_is_free
+from planners.search.neighbourhoods import MOVES_8, MOVES_24
+from planners.search.workspace import PAD, workspace
+
+
+def random_grid(rng: np.random.Generator, h: int, w: int, density: float) -> GridMap:
+    return GridMap.from_array(rng.random((h, w)) < density)
+
+
+# ------------------------------------------------------------------------------------ heaps
+def test_heap4_pops_in_key_order():
+    rng = np.random.default_rng(3)
+    keys, nodes = heap4_new(2000)
+    size = 0
+    reference: list[tuple[float, int]] = []
+    out: list[float] = []
+    for step in range(1500):
+        if rng.random() < 0.6 or size == 0:
+            k = float(rng.integers(0, 50)) + rng.random() * (rng.random() < 0.5)
+            size = heap4_push(keys, nodes, size, k, step)
+            reference.append((k, step))
+        else:
+            top = keys[0]
+            node, size = heap4_pop(keys, nodes, size)
+            assert top == min(r[0] for r in reference)
+            assert (top, node) in reference
+            reference.remove((top, node))
+            out.append(top)
+    while size:
+        out.append(keys[0])
+        _, size = heap4_pop(keys, nodes, size)
+    assert size == 0
+
+
+def test_binary_heap_orders_by_key_then_tie():
+    keys, ties, nodes = heap_new(64)
+    size = 0
+    entries = [(2.0, 1.0, 0), (1.0, 5.0, 1), (1.0, 2.0, 2), (3.0, 0.0, 3), (1.0, 9.0, 4)]
+    for k, t, n in entries:
+        size = heap_push(keys, ties, nodes, size, k, t, n)
+    order = []
+    while size:
+        _, node, size = heap_pop(keys, ties, nodes, size)
+        order.append(node)
+    assert order == [2, 1, 4, 0, 3]
+
+
+# ------------------------------------------------------------------------------ move tables
+@pytest.mark.parametrize("moves", [MOVES_8, MOVES_24], ids=["8", "24"])
+def test_move_table_equals_segment_rule(moves):
+    """The precomputed touched-cell offsets reproduce ``segment_is_free`` for every move."""
+    rng = np.random.default_rng(7)
+    grid = random_grid(rng, 13, 17, 0.3)
+    ws = workspace(grid)
+    mt = ws.moves(moves)
+    for y in range(grid.height):
+        for x in range(grid.width):
+            if grid.blocked[y, x]:
+                continue
+            u = ws.index((x, y))
+            for k, (dx, dy) in enumerate(moves):
+                expected = segment_is_free(grid.blocked, x, y, x + dx, y + dy)
+                assert move_is_free(ws.free, u, mt.ptr, mt.check, k) == expected, (x, y, dx, dy)
+
+
+def test_workspace_index_round_trip():
+    grid = GridMap.from_array(np.zeros((5, 9), bool))
+    ws = workspace(grid)
+    cells = np.array([[0, 0], [8, 4], [3, 2]])
+    assert np.array_equal(ws.cells([ws.index(c) for c in cells]), cells)
+    assert ws.index((0, 0)) == PAD * ws.wp + PAD
+    assert workspace(grid) is ws
+
+
+# -------------------------------------------------------------------------------------- A*
+def test_start_equals_goal():
+    grid = GridMap.from_ascii("...\n.#.\n...")
+    for method in ("astar", "dijkstra"):
+        r = plan(grid, (0, 0), (0, 0), method=method)
+        assert r.success and r.path.tolist() == [[0, 0]] and r.length == 0.0
+
+
+def test_no_corner_cutting():
+    grid = GridMap.from_ascii(".#\n#.")
+    r = plan(grid, (0, 0), (1, 1), method="astar")
+    assert not r.success and "not reachable" in r.reason
+
+
+def test_astar_detours_around_a_corner():
+    grid = GridMap.from_ascii("..\n#.")
+    r = plan(grid, (0, 0), (1, 1), method="astar")
+    assert r.path.tolist() == [[0, 0], [1, 0], [1, 1]]
+    assert r.length == pytest.approx(2.0)
+
+
+def test_walled_off_goal_fails_after_exhausting_the_start_region_512():
+    """No path on 512x512: a failed result (not a hang), after expanding exactly the start's
+    connected region once."""
+    blocked = np.zeros((512, 512), bool)
+    blocked[500:503, 500:503] = True
+    blocked[501, 501] = False                         # goal enclosed by a ring of walls
+    grid = GridMap.from_array(blocked)
+    reachable = 512 * 512 - 9
+    for method in ("astar", "dijkstra", "bidirectional_astar"):
+        r = plan(grid, (3, 3), (501, 501), method=method)
+        assert not r.success and r.path.shape == (0, 2)
+        assert "not reachable" in r.reason
+        assert r.expanded <= reachable + 1
+    r = plan(grid, (3, 3), (501, 501), method="astar")
+    assert r.expanded == reachable
+
+
+@pytest.mark.parametrize("cell, what", [((5, 0), "start"), ((2, 0), "start")])
+def test_bad_start_names_the_cell(cell, what):
+    grid = GridMap.from_ascii("..#\n...")
+    with pytest.raises(ValueError, match=rf"{what} \(x={cell[0]}, y={cell[1]}\)"):
+        plan(grid, cell, (0, 1), method="astar")
+    with pytest.raises(ValueError, match=rf"goal \(x={cell[0]}, y={cell[1]}\)"):
+        plan(grid, (0, 1), cell, method="bidirectional_astar")
+
+
+def test_astar_rejects_bad_options():
+    grid = GridMap.from_ascii("...")
+    with pytest.raises(ValueError, match="unknown heuristic 'chebyshev'"):
+        plan(grid, (0, 0), (2, 0), method="astar", heuristic="chebyshev")
+    with pytest.raises(ValueError, match="weight must be >= 0"):
+        plan(grid, (0, 0), (2, 0), method="astar", weight=-1.0)
+    with pytest.raises(ValueError, match="neighbourhood must be 8 or 24"):
+        plan(grid, (0, 0), (2, 0), method="dijkstra", neighbourhood=4)
+    with pytest.raises(ValueError, match="unexpected keyword"):
+        plan(grid, (0, 0), (2, 0), method="astar", colour="red")
+
+
+def test_reused_buffers_give_identical_results():
+    """Buffers are reset lazily by generation stamps: a query gives the same answer whatever
+    ran on the grid before it."""
+    rng = np.random.default_rng(11)
+    grid = random_grid(rng, 60, 70, 0.25)
+    free = np.argwhere(~grid.blocked)[:, ::-1]
+    pairs = [(tuple(free[i]), tuple(free[j])) for i, j in rng.integers(0, len(free), (30, 2))]
+    first = [plan(grid, s, g, method="astar") for s, g in pairs]
+    for s, g in pairs[::3]:
+        plan(grid, g, s, method="dijkstra", neighbourhood=24)
+    again = [plan(GridMap.from_array(grid.blocked), s, g, method="astar") for s, g in pairs]
+    second = [plan(grid, s, g, method="astar") for s, g in pairs]
+    for a, b, c in zip(first, again, second, strict=True):
+        assert a.success == b.success == c.success
+        assert np.array_equal(a.path, b.path) and np.array_equal(a.path, c.path)
+        assert a.expanded == b.expanded == c.expanded
+
+
+def test_weighted_astar_is_bounded_suboptimal():
+    rng = np.random.default_rng(5)
+    grid = random_grid(rng, 64, 64, 0.3)
+    free = np.argwhere(~grid.blocked)[:, ::-1]
+    for i, j in rng.integers(0, len(free), (20, 2)):
+        s, g = tuple(free[i]), tuple(free[j])
+        opt = plan(grid, s, g, method="astar")
+        w = plan(grid, s, g, method="astar", weight=2.0)
+        assert opt.success == w.success
+        if opt.success:
+            assert opt.length - 1e-9 <= w.length <= 2.0 * opt.length + 1e-9
+            assert validate_path(grid.blocked, w.path, s, g)[0]
+
+
+def test_dijkstra_24_is_never_longer_than_8():
+    rng = np.random.default_rng(9)
+    grid = random_grid(rng, 40, 40, 0.2)
+    free = np.argwhere(~grid.blocked)[:, ::-1]
+    for i, j in rng.integers(0, len(free), (20, 2)):
+        s, g = tuple(free[i]), tuple(free[j])
+        d8 = plan(grid, s, g, method="dijkstra")
+        d24 = plan(grid, s, g, method="dijkstra", neighbourhood=24)
+        assert d8.success == d24.success
+        if d8.success:
+            assert d24.length <= d8.length + 1e-9
+            assert validate_path(grid.blocked, d24.path, s, g)[0]
