@@ -184,3 +184,76 @@ def test_dijkstra_24_is_never_longer_than_8():
         if d8.success:
             assert d24.length <= d8.length + 1e-9
             assert validate_path(grid.blocked, d24.path, s, g)[0]
+
+
+# -------------------------------------------------------------------------------------- BA*
+def test_bidirectional_matches_astar_and_reports_meeting_node():
+    rng = np.random.default_rng(21)
+    grid = random_grid(rng, 64, 64, 0.3)
+    free = np.argwhere(~grid.blocked)[:, ::-1]
+    met = 0
+    for i, j in rng.integers(0, len(free), (40, 2)):
+        s, g = tuple(free[i]), tuple(free[j])
+        a = plan(grid, s, g, method="astar")
+        b = plan(grid, s, g, method="bidirectional_astar")
+        d = plan(grid, s, g, method="bidirectional_astar", heuristic="zero")
+        assert a.success == b.success == d.success
+        if not a.success:
+            continue
+        assert b.length == pytest.approx(a.length, abs=1e-6)
+        assert d.length == pytest.approx(a.length, abs=1e-6)
+        assert b.info["cost"] == pytest.approx(b.length, abs=1e-9)
+        assert validate_path(grid.blocked, b.path, s, g)[0]
+        assert list(b.info["meeting_node"]) in b.path.tolist()
+        assert b.expanded == b.info["expanded_forward"] + b.info["expanded_backward"]
+        met += b.info["expanded_backward"] > 0
+    assert met > 10                                   # both sides really search
+
+
+def test_bidirectional_rejects_unknown_heuristic():
+    with pytest.raises(ValueError, match="unknown heuristic 'manhattan'"):
+        plan(GridMap.from_ascii("..."), (0, 0), (2, 0), method="bidirectional_astar",
+             heuristic="manhattan")
+
+
+# -------------------------------------------------------------------------- Floyd-A*, Theta*
+def test_turning_points_keep_only_direction_changes():
+    from planners.search.floyd import turning_points
+
+    path = np.array([[0, 0], [1, 0], [2, 0], [3, 1], [4, 2], [4, 3], [4, 4]])
+    assert turning_points(path).tolist() == [[0, 0], [2, 0], [4, 2], [4, 4]]
+    assert turning_points(path[:2]).tolist() == [[0, 0], [1, 0]]
+
+
+def test_any_angle_planners_go_straight_on_an_open_grid():
+    grid = GridMap.from_array(np.zeros((20, 30), bool))
+    for method in ("floyd_astar", "theta_star"):
+        r = plan(grid, (1, 2), (27, 13), method=method)
+        assert r.path.tolist() == [[1, 2], [27, 13]], method
+        assert r.length == pytest.approx(np.hypot(26, 11)) and r.turns == 0
+
+
+def test_floyd_and_theta_shorten_astar_validly():
+    rng = np.random.default_rng(4)
+    grid = random_grid(rng, 64, 64, 0.25)
+    free = np.argwhere(~grid.blocked)[:, ::-1]
+    shorter = 0
+    for i, j in rng.integers(0, len(free), (30, 2)):
+        s, g = tuple(free[i]), tuple(free[j])
+        a = plan(grid, s, g, method="astar")
+        f = plan(grid, s, g, method="floyd_astar")
+        t = plan(grid, s, g, method="theta_star")
+        assert a.success == f.success == t.success
+        if not a.success:
+            continue
+        for r in (f, t):
+            assert validate_path(grid.blocked, r.path, s, g)[0], r.method
+            assert r.length <= a.length + 1e-9
+        # Floyd keeps a subsequence of A*'s nodes, and never more turns
+        astar_nodes = [tuple(p) for p in a.path.tolist()]
+        positions = [astar_nodes.index(tuple(p)) for p in f.path.tolist()]
+        assert positions == sorted(positions)
+        assert f.turns <= a.turns
+        assert f.info["astar_length"] == pytest.approx(a.length)
+        shorter += t.length < a.length - 1e-6
+    assert shorter > 10
