@@ -59,7 +59,8 @@ def format_rows(title: str, header: list[str], rows: list[list[str]]) -> str:
     widths = [max(len(str(r[k])) for r in [header, *rows]) for k in range(len(header))]
 
     def line(r: list[str]) -> str:
-        cells = [str(r[0]).ljust(widths[0])] + [str(x).rjust(w) for x, w in zip(r[1:], widths[1:])]
+        rest = [str(x).rjust(w) for x, w in zip(r[1:], widths[1:], strict=True)]
+        cells = [str(r[0]).ljust(widths[0]), *rest]
         return "  ".join(cells)
 
     rule = "-" * len(line(header))
