@@ -52,14 +52,27 @@ def builtin_map(name: str, resolution: float = 1.0) -> GridMap:
 
 def builtin_endpoints(name: str) -> tuple[tuple[int, int], tuple[int, int]]:
     """Default ``(start, goal)`` cells ``(x, y)`` of built-in map ``name`` (its ``S`` and ``G``)."""
-    text = builtin_text(name)
+    found = ascii_endpoints(builtin_text(name), str(MAPS_DIR / f"{name}.txt"))
+    if found is None:
+        raise ValueError(f"{MAPS_DIR / (name + '.txt')}: no 'S' and 'G' marks")
+    return found
+
+
+def ascii_endpoints(text: str, source: str = "ascii map") -> tuple[tuple[int, int], tuple[int, int]] | None:
+    """The cells ``(x, y)`` of the ``S`` and ``G`` marks of an ASCII map, ``None`` if it has neither.
+
+    Rows are counted as :meth:`GridMap.from_ascii` counts them (blank lines skipped). Raises
+    ``ValueError`` if only one is present or either appears more than once.
+    """
     marks: dict[str, list[tuple[int, int]]] = {"S": [], "G": []}
     rows = [ln for ln in text.strip("\n").split("\n") if ln.strip()]
     for y, row in enumerate(rows):
         for x, ch in enumerate(row):
             if ch in marks:
                 marks[ch].append((x, y))
-    for ch, found in marks.items():
-        if len(found) != 1:
-            raise ValueError(f"{MAPS_DIR / (name + '.txt')}: expected exactly one {ch!r}, found {len(found)}")
+    if not marks["S"] and not marks["G"]:
+        return None
+    for ch, cells in marks.items():
+        if len(cells) != 1:
+            raise ValueError(f"{source}: expected exactly one {ch!r} mark, found {len(cells)}")
     return marks["S"][0], marks["G"][0]

@@ -23,7 +23,9 @@ Three stages turn a planner's cell path into a reference path a car can drive:
    ``κ ≤ κ_max = tan(δ_max)/L`` (:attr:`planners.vehicle.VehicleParams.max_curvature`; curvature of
    this curve scales as ``1/d``, so this is ``d ≥ d_min(θ)``), fit on its legs beside its
    neighbours' cuts, and keep every sampled point at least ``clearance`` metres from the
-   obstacles (exact point-to-square distance, pre-screened with ``grid.clearance``). The largest
+   obstacles (exact point-to-square distance, pre-screened with ``grid.clearance``) — or, where
+   the planner's own polyline already passes closer, at least as far as the two legs it replaces
+   (smoothing never brings the path nearer an obstacle than its input). The largest
    ``d`` that does is used (a tighter corner where a wide one collides); where none does, the
    polyline corner is kept and reported in :attr:`SmoothingResult.sharp_corners`.
 
@@ -456,6 +458,11 @@ def _smooth_turns(corners: list[Corner], straight_gap: np.ndarray, signs: np.nda
     return int(len(idx) - np.count_nonzero(merged))
 
 
+def _leg_distance(blocked: np.ndarray, a: np.ndarray, b: np.ndarray, res: float, reach: float) -> float:
+    return float(segment_obstacle_distance(blocked, float(a[0]), float(a[1]), float(b[0]), float(b[1]),
+                                           res, reach))
+
+
 def smooth_corners(grid: GridMap, vertices: np.ndarray, clearance: float = 0.0,
                    max_curvature: float | None = None, handle: str = "arc",
                    step: float | None = None, max_cut: float | None = None,
@@ -499,19 +506,27 @@ def smooth_corners(grid: GridMap, vertices: np.ndarray, clearance: float = 0.0,
         active[worst] = False
         status[worst] = "sharp: curvature"
 
-    # per corner: the largest collision-free cut among a geometric ladder from cap down
+    # per corner: the largest collision-free cut among a geometric ladder from cap down. Samples
+    # are at most `spacing` apart along the curve, so between two samples the curve is within
+    # spacing/2 of one: a sample distance >= spacing/2 proves the whole curve collision-free.
     cut = np.zeros(n_c)
-    reach = max(clearance, 1e-9)
     n_ladder = 10
     for i in np.flatnonzero(active):
         lo = max(need[i], cap[i] * 0.02)
         ladder = np.geomspace(cap[i], lo, n_ladder) if cap[i] > lo else np.array([cap[i]])
-        m = int(np.clip(np.ceil(2.0 * cap[i] / (res / 8.0)), 16, 2048))
+        m = int(np.clip(np.ceil(2.0 * cap[i] / (res / 32.0)), 16, 4096))
+        margin = ladder / (m - 1)  # half the largest sample spacing (curve length <= 2d)
+        reach = clearance + float(margin.max()) + 1e-9
         t = np.linspace(0.0, 1.0, m)
         ctrl = corner_controls(v[i + 1], u_in[i], u_out[i], ladder, np.full(len(ladder), c[i]))
         pts = bezier_points(ctrl, t).reshape(-1, 2)
         dist = points_obstacle_distance(grid.blocked, grid.clearance, pts, res, reach)
-        ok = (dist.reshape(len(ladder), m) >= (clearance if clearance > 0 else 1e-12)).all(axis=1)
+        # the curve keeps `clearance`, or at least as much as the two legs it replaces keep
+        legs = np.array([min(_leg_distance(grid.blocked, v[i + 1] - dk * u_in[i], v[i + 1], res, reach),
+                             _leg_distance(grid.blocked, v[i + 1], v[i + 1] + dk * u_out[i], res, reach))
+                         for dk in ladder])
+        need_clear = np.maximum(np.minimum(clearance, legs), margin)
+        ok = (dist.reshape(len(ladder), m) >= need_clear[:, None]).all(axis=1)
         if ok.any():
             cut[i] = ladder[np.argmax(ok)]
         else:

@@ -37,6 +37,13 @@ PAPER_METHODS: tuple[tuple[str, str, dict[str, Any]], ...] = (
     ("Theta*", "theta_star", {}),
 )
 
+#: short keys (for the command line) -> rows of PAPER_METHODS
+METHOD_KEYS: dict[str, tuple[str, str, dict[str, Any]]] = {
+    "astar": PAPER_METHODS[0], "astar_manhattan": PAPER_METHODS[1], "floyd_astar": PAPER_METHODS[2],
+    "bidirectional_astar": PAPER_METHODS[3], "bja_star_1": PAPER_METHODS[4],
+    "bja_star_2": PAPER_METHODS[5], "bja_star": PAPER_METHODS[6], "theta_star": PAPER_METHODS[7],
+}
+
 #: which rows and columns each of the paper's tables shows
 LAYOUTS: dict[str, tuple[str, tuple[str, ...], tuple[str, ...]]] = {
     "table1": ("Table 1: path length, traversal time and turns",
@@ -117,6 +124,7 @@ class Comparison:
     rows: list[Row]
     postprocessing: Any = None  # SmoothingResult | None
     repeats: int = 1
+    grid: GridMap | None = field(default=None, repr=False)
 
     def row(self, label: str) -> Row:
         for r in self.rows:
@@ -135,12 +143,12 @@ class Comparison:
         title, labels, columns = LAYOUTS[layout]
         rows = self.rows if not labels else [r for r in self.rows if r.label in labels]
         header = ["Algorithm", *(COLUMN_HEADERS[c] for c in columns), "Status"]
-        body = [[r.label, *(r.value(c) for c in columns), r.status if r.status == "ok" else
-                 f"{r.status}: {r.reason}"] for r in rows]
+        body = [[r.label, *(r.value(c) for c in columns), r.status] for r in rows]
         w, h = self.shape[1], self.shape[0]
         title = (f"{title} — map {self.map_name} ({w}x{h}, {self.resolution:g} m/cell), "
                  f"start {self.start}, goal {self.goal}, median of {self.repeats}")
-        return format_rows(title, header, body)
+        notes = [f"  {r.label}: {r.reason}" for r in rows if r.status != "ok"]
+        return format_rows(title, header, body) + ("\n" + "\n".join(notes) if notes else "")
 
     def __str__(self) -> str:
         parts = [self.table("all")]
@@ -249,8 +257,10 @@ def compare_planners(
         src = ok.get(postprocess) or ok.get("A* (octile)") or next(iter(ok.values()), None)
         if src is not None:
             res = PlanResult(True, src.path, src.expanded, src.generated, src.time_s, method=src.label)
-            post = smooth_path(grid, res, clearance, max_curvature, **smooth_options)
-    return Comparison(grid.name, grid.shape, float(grid.resolution), start, goal, rows, post, repeats)
+            runs = [smooth_path(grid, res, clearance, max_curvature, **smooth_options)
+                    for _ in range(repeats + int(warmup))][int(warmup):]
+            post = sorted(runs, key=lambda r: r.time_s)[len(runs) // 2]  # the median run
+    return Comparison(grid.name, grid.shape, float(grid.resolution), start, goal, rows, post, repeats, grid)
 
 
 def length_statistics(

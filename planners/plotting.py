@@ -1,0 +1,137 @@
+"""Matplotlib figures of paths over a grid map (the paper's Figs. 8-11 and 13-14).
+
+matplotlib is imported inside the functions, so importing this module is cheap and the rest of
+:mod:`planners` never needs it. Everything is drawn in world metres with the map's convention
+(y grows down the page, row 0 at the top, as the map file is printed).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planners.grid import GridMap
+
+#: colour per stage of the post-processing figure
+STAGE_STYLE = {
+    "planner": dict(color="tab:blue", lw=1.2, ls="-", marker="."),
+    "key_nodes": dict(color="tab:orange", lw=1.2, ls="--", marker="o", ms=4),
+    "redundant_removed": dict(color="tab:green", lw=1.5, ls="-", marker="s", ms=4),
+    "bezier": dict(color="tab:red", lw=2.0, ls="-"),
+}
+
+
+def draw_map(ax: Any, grid: GridMap, start: tuple[int, int] | None = None,
+             goal: tuple[int, int] | None = None, grid_lines: bool | None = None) -> None:
+    """Blocked cells in dark grey on white, optional cell lines (default: maps up to 64 cells),
+    start (green circle) and goal (red star)."""
+    wm, hm = grid.extent
+    ax.imshow(grid.blocked, cmap="Greys", vmin=0, vmax=1.4, extent=(0, wm, hm, 0),
+              interpolation="nearest", origin="upper")
+    if grid_lines is None:
+        grid_lines = max(grid.shape) <= 64
+    if grid_lines:
+        r = grid.resolution
+        ax.set_xticks(np.arange(0, wm + r / 2, r), minor=True)
+        ax.set_yticks(np.arange(0, hm + r / 2, r), minor=True)
+        ax.grid(which="minor", color="0.85", lw=0.4)
+        ax.tick_params(which="minor", length=0)
+    marks = ((start, dict(marker="o", color="tab:green")), (goal, dict(marker="*", color="tab:red")))
+    for cell, style in marks:
+        if cell is not None:
+            p = grid.cell_to_world(np.asarray(cell))
+            ax.plot(p[0], p[1], ms=10, ls="none", zorder=5, mec="k", **style)
+    ax.set_xlim(0, wm)
+    ax.set_ylim(hm, 0)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+
+
+def _world(grid: GridMap, pts: np.ndarray) -> np.ndarray:
+    pts = np.asarray(pts)
+    return grid.cell_to_world(pts) if np.issubdtype(pts.dtype, np.integer) else pts
+
+
+def plot_paths(grid: GridMap, paths: dict[str, np.ndarray], start: tuple[int, int] | None = None,
+               goal: tuple[int, int] | None = None, ax: Any = None, title: str | None = None) -> Any:
+    """All ``paths`` (label → integer cells or world points) over the map on one axes."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 6))
+    draw_map(ax, grid, start, goal)
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for k, (label, pts) in enumerate(paths.items()):
+        w = _world(grid, pts)
+        ax.plot(w[:, 0], w[:, 1], lw=1.8, color=colours[k % len(colours)], label=label)
+    if paths:
+        ax.legend(loc="best", fontsize=8, framealpha=0.85)
+    ax.set_title(title or grid.name)
+    return ax
+
+
+def plot_comparison(comparison: Any, ncols: int = 4, figsize_per: float = 3.6) -> Any:
+    """One panel per successful planner row of a :class:`planners.tables.Comparison` (Figs. 8, 9,
+    11), titled with length and turns, then Table 2's stages in a last panel (Fig. 10)."""
+    import matplotlib.pyplot as plt
+
+    from planners.maps import BUILTIN_MAPS, builtin_map
+
+    grid = getattr(comparison, "grid", None)
+    if grid is None:
+        if comparison.map_name not in BUILTIN_MAPS:
+            raise ValueError("plot_comparison needs comparison.grid for a map that is not built in")
+        grid = builtin_map(comparison.map_name, comparison.resolution)
+    rows = [r for r in comparison.rows if r.status == "ok"]
+    n = len(rows) + (comparison.postprocessing is not None)
+    ncols = max(1, min(ncols, n))
+    nrows = max(1, int(np.ceil(n / ncols)))
+    fig, axes = plt.subplots(nrows, ncols, figsize=(figsize_per * ncols, figsize_per * nrows), squeeze=False)
+    flat = axes.ravel()
+    for ax, r in zip(flat, rows, strict=False):
+        plot_paths(grid, {r.label: r.path}, comparison.start, comparison.goal, ax=ax,
+                   title=f"{r.label}: {r.length_m:.2f} m, {r.turns} turns")
+        ax.get_legend().remove()
+    if comparison.postprocessing is not None:
+        plot_smoothing(grid, comparison.postprocessing, comparison.start, comparison.goal, ax=flat[len(rows)])
+    for ax in flat[n:]:
+        ax.axis("off")
+    fig.tight_layout()
+    return fig
+
+
+def plot_smoothing(grid: GridMap, result: Any, start: tuple[int, int] | None = None,
+                   goal: tuple[int, int] | None = None, ax: Any = None,
+                   stages: tuple[str, ...] = ("planner", "redundant_removed", "bezier")) -> Any:
+    """Post-processing stages of a :class:`planners.smoothing.SmoothingResult` over the map
+    (Fig. 10), with corners left sharp marked by crosses."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 6))
+    draw_map(ax, grid, start, goal)
+    for name in stages:
+        st = result.stages[name]
+        label = result.method if name == "planner" else st.label
+        ax.plot(st.points[:, 0], st.points[:, 1], label=f"{label} ({st.length:.2f} m)", **STAGE_STYLE[name])
+    sharp = np.array([c.vertex for c in result.sharp_corners]).reshape(-1, 2)
+    if len(sharp):
+        ax.plot(sharp[:, 0], sharp[:, 1], "kx", ms=9, mew=2, label="corner kept sharp")
+    ax.legend(loc="best", fontsize=8, framealpha=0.85)
+    ax.set_title(f"post-processing of {result.method}")
+    return ax
+
+
+def save_figure(fig: Any, path: str | Path, dpi: int = 120) -> Path:
+    """Save with the Agg backend's defaults; the parent directory must exist."""
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    if not path.parent.exists():
+        raise ValueError(f"cannot save figure {path}: directory {path.parent} does not exist")
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
