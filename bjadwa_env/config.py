@@ -1,0 +1,294 @@
+"""Validated configuration dataclasses (highway-env style: a nested dict in, typed config out).
+
+Every field carries its bounds and a one-line doc in ``metadata``; :func:`from_dict` merges a
+user's (possibly nested) dict into a scenario's defaults and raises ``ValueError`` naming the key
+(``"observation.lidar_beams"``) for an unknown key, a wrong type or an out-of-range value. The
+dataclasses validate themselves in ``__post_init__`` too, so direct construction is checked.
+
+Units: metres, seconds, radians. The defaults are chosen so that the paper's behaviours happen at
+the paper's scale (its car drives at about 0.5 m/s on 20×20 and 30×30 maps): see the README section
+"The environment".
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import typing
+from dataclasses import dataclass, field
+from typing import Any, TypeVar
+
+from planners.api import METHODS
+from planners.vehicle import VehicleParams
+
+C = TypeVar("C")
+
+
+def _f(default: Any, doc: str, lo: float | None = None, hi: float | None = None,
+       choices: tuple[Any, ...] | None = None, lo_open: bool = False) -> Any:
+    """A dataclass field with its documentation and bounds (``lo_open``: ``value > lo``)."""
+    meta = {"doc": doc, "lo": lo, "hi": hi, "choices": choices, "lo_open": lo_open}
+    if isinstance(default, (list, dict)):
+        return field(default_factory=lambda: type(default)(default), metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+def _sub(factory: Any, doc: str) -> Any:
+    return field(default_factory=factory, metadata={"doc": doc})
+
+
+def _check_scalar(name: str, value: Any, tp: Any, meta: dict[str, Any]) -> Any:
+    """Type-check and bound-check one value; returns it (ints accepted for floats)."""
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ValueError(f"config key {name!r} must be a bool, got {value!r}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"config key {name!r} must be an int, got {value!r}")
+    elif tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"config key {name!r} must be a number, got {value!r}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise ValueError(f"config key {name!r} must be finite, got {value!r}")
+    elif tp is str:
+        if not isinstance(value, str):
+            raise ValueError(f"config key {name!r} must be a string, got {value!r}")
+    choices = meta.get("choices")
+    if choices is not None and value not in choices:
+        raise ValueError(f"config key {name!r} must be one of {list(choices)}, got {value!r}")
+    lo, hi = meta.get("lo"), meta.get("hi")
+    if lo is not None and (value <= lo if meta.get("lo_open") else value < lo):
+        op = ">" if meta.get("lo_open") else ">="
+        raise ValueError(f"config key {name!r} must be {op} {lo}, got {value!r}")
+    if hi is not None and value > hi:
+        raise ValueError(f"config key {name!r} must be <= {hi}, got {value!r}")
+    return value
+
+
+def _validate(obj: Any, prefix: str = "") -> None:
+    hints = typing.get_type_hints(type(obj))
+    for f in dataclasses.fields(obj):
+        name = prefix + f.name
+        value = getattr(obj, f.name)
+        tp = hints[f.name]
+        if dataclasses.is_dataclass(tp):
+            if not isinstance(value, tp):
+                raise ValueError(f"config key {name!r} must be a {tp.__name__} or a dict")
+            _validate(value, name + ".")
+            continue
+        origin = typing.get_origin(tp)
+        if origin is tuple:
+            # a (low, high) range of floats
+            if not (isinstance(value, (tuple, list)) and len(value) == 2):
+                raise ValueError(f"config key {name!r} must be a (low, high) pair, got {value!r}")
+            pair = tuple(_check_scalar(name, v, float, f.metadata) for v in value)
+            if pair[0] > pair[1]:
+                raise ValueError(f"config key {name!r} must have low <= high, got {value!r}")
+            object.__setattr__(obj, f.name, pair)
+        else:
+            object.__setattr__(obj, f.name, _check_scalar(name, value, tp, f.metadata))
+    post = getattr(obj, "_check", None)
+    if post is not None:
+        post(prefix)
+
+
+class _Validated:
+    """Mixin: validate on construction."""
+
+    def __post_init__(self) -> None:
+        _validate(self)
+
+
+def from_dict(cls: type[C], overrides: dict[str, Any] | None, base: C | None = None,
+              prefix: str = "") -> C:
+    """``base`` (default ``cls()``) with the keys of the nested dict ``overrides`` replaced.
+
+    Raises ``ValueError`` naming the key for an unknown key or an invalid value.
+    """
+    base = cls() if base is None else base
+    if overrides is None:
+        return base
+    if dataclasses.is_dataclass(overrides) and isinstance(overrides, cls):
+        return overrides
+    if not isinstance(overrides, dict):
+        raise ValueError(f"config {prefix or cls.__name__!r} must be a dict, got {type(overrides).__name__}")
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    changes: dict[str, Any] = {}
+    for key, value in overrides.items():
+        if key not in names:
+            raise ValueError(
+                f"unknown config key {prefix + str(key)!r} for {cls.__name__}; valid keys: {sorted(names)}"
+            )
+        tp = hints[key]
+        if dataclasses.is_dataclass(tp) and isinstance(value, dict):
+            value = from_dict(tp, value, getattr(base, key), prefix + key + ".")
+        changes[key] = value
+    try:
+        return dataclasses.replace(base, **changes)
+    except ValueError as exc:
+        # name nested keys in full ("vehicle.min_speed"), not just the leaf
+        msg = str(exc)
+        if prefix and msg.startswith("config key '"):
+            msg = "config key '" + prefix + msg[len("config key '"):]
+        raise ValueError(msg) from None
+
+
+def describe(cls: type) -> list[tuple[str, Any, str]]:
+    """``(key, default, doc)`` rows of a config class, nested keys dotted (for docs and the README)."""
+    rows: list[tuple[str, Any, str]] = []
+    inst = cls()
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        if dataclasses.is_dataclass(hints[f.name]):
+            rows += [(f"{f.name}.{k}", d, doc) for k, d, doc in describe(hints[f.name])]
+        else:
+            rows.append((f.name, getattr(inst, f.name), f.metadata.get("doc", "")))
+    return rows
+
+
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class VehicleConfig(_Validated):
+    """The ego car (kinematic bicycle model, paper Eq. 8) and its actuator limits."""
+
+    wheelbase: float = _f(0.5, "wheelbase L (m)", lo=0.0, lo_open=True)
+    length: float = _f(0.7, "footprint length (m)", lo=0.0, lo_open=True)
+    width: float = _f(0.4, "footprint width (m)", lo=0.0, lo_open=True)
+    max_speed: float = _f(1.0, "largest commanded speed (m/s)", lo=0.0, lo_open=True, hi=50.0)
+    min_speed: float = _f(0.0, "smallest commanded speed (m/s; < 0 allows reversing)", lo=-50.0, hi=50.0)
+    max_accel: float = _f(1.0, "acceleration limit (m/s^2)", lo=0.0, lo_open=True)
+    max_steer: float = _f(0.6, "steering-angle limit (rad)", lo=0.0, lo_open=True, hi=1.5)
+    max_steer_rate: float = _f(1.5, "steering-rate limit (rad/s)", lo=0.0, lo_open=True)
+
+    def _check(self, prefix: str) -> None:
+        if self.min_speed >= self.max_speed:
+            raise ValueError(f"config key {prefix + 'min_speed'!r} must be < max_speed ({self.max_speed})")
+
+    def params(self) -> VehicleParams:
+        return VehicleParams(**dataclasses.asdict(self))
+
+
+@dataclass(frozen=True)
+class ObservationConfig(_Validated):
+    """What the agent sees (see ``bjadwa_env.observation``)."""
+
+    type: str = _f("flat", "'flat' (one float32 Box) or 'dict' (adds the K nearest movers)",
+                   choices=("flat", "dict"))
+    lidar_beams: int = _f(32, "number N of lidar rays, evenly spaced over 360 deg from the heading", lo=0,
+                          hi=1024)
+    lidar_range: float = _f(5.0, "lidar range (m); ranges are divided by it", lo=0.0, lo_open=True)
+    lidar_backend: str = _f("numba", "'numba' (exact ray-grid traversal + analytic movers) or 'pymunk' "
+                            "(Space.segment_query_first); they agree to 1e-6 m", choices=("numba", "pymunk"))
+    path_points: int = _f(5, "number K of reference-path points ahead, in the ego frame", lo=0, hi=64)
+    path_spacing: float = _f(1.0, "arc-length spacing of those points (m)", lo=0.0, lo_open=True)
+    max_tracking_error: float = _f(2.0, "lateral error (m) that maps to +-1", lo=0.0, lo_open=True)
+    movers: int = _f(5, "K nearest movers in the 'dict' observation", lo=0, hi=64)
+    mover_range: float = _f(10.0, "relative positions (m) that map to +-1 ('dict')", lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class RewardConfig(_Validated):
+    """Reward weights; each term is reported in ``info["reward_terms"]``."""
+
+    progress: float = _f(1.0, "per metre of new progress along the reference path", lo=0.0)
+    goal: float = _f(10.0, "bonus on reaching the goal", lo=0.0)
+    collision: float = _f(-10.0, "terminal penalty on a collision", hi=0.0)
+    time: float = _f(-0.01, "per step", hi=0.0)
+    comfort_accel: float = _f(-0.05, "times (dv / (max_accel dt))^2 per step", hi=0.0)
+    comfort_steer: float = _f(-0.05, "times (d delta / (max_steer_rate dt))^2 per step", hi=0.0)
+
+
+@dataclass(frozen=True)
+class TrafficConfig(_Validated):
+    """Scripted movers: IDM gap keeping (Treiber et al. 2000) along straight lanes."""
+
+    idm_accel: float = _f(1.0, "IDM maximum acceleration a (m/s^2)", lo=0.0, lo_open=True)
+    idm_decel: float = _f(1.5, "IDM comfortable deceleration b (m/s^2)", lo=0.0, lo_open=True)
+    idm_max_brake: float = _f(4.0, "hardest braking a mover applies (m/s^2)", lo=0.0, lo_open=True)
+    idm_headway: float = _f(1.0, "IDM desired time headway T (s)", lo=0.0)
+    idm_min_gap: float = _f(0.4, "IDM jam distance s0 (m)", lo=0.0)
+    yield_to_ego: bool = _f(False, "movers treat the ego as a leader when it is ahead in their path")
+
+
+@dataclass(frozen=True)
+class EnvConfig(_Validated):
+    """Keys every scenario shares."""
+
+    dt: float = _f(0.1, "control period (s); one pymunk step per control step", lo=0.0, lo_open=True, hi=1.0)
+    planner: str = _f("astar", "global planner for the reference path (any planners.METHODS name)",
+                      choices=tuple(METHODS))
+    plan_inflation: float = _f(0.2, "plan on the grid inflated by this radius (m)", lo=0.0)
+    goal_tolerance: float = _f(0.5, "success when the ego reference point is this close to the goal (m)",
+                               lo=0.0, lo_open=True)
+    vehicle: VehicleConfig = _sub(VehicleConfig, "the ego car")
+    observation: ObservationConfig = _sub(ObservationConfig, "the observation")
+    reward: RewardConfig = _sub(RewardConfig, "the reward weights")
+    traffic: TrafficConfig = _sub(TrafficConfig, "the movers' driver model")
+
+
+@dataclass(frozen=True)
+class OncomingConfig(EnvConfig):
+    """Oncoming (paper Fig. 16): a two-lane road, parked obstacles in the ego's lane, oncoming cars."""
+
+    resolution: float = _f(0.5, "metres per grid cell", lo=0.05, hi=5.0)
+    road_length: float = _f(24.0, "road length (m)", lo=6.0, hi=500.0)
+    lane_width: float = _f(1.5, "width of each of the two lanes (m)", lo=0.5, hi=10.0)
+    parked_obstacles: int = _f(2, "parked obstacles in the ego's lane", lo=0, hi=20)
+    parked_length: tuple[float, float] = _f((1.0, 2.0), "length range of a parked obstacle (m)", lo=0.0,
+                                            lo_open=True)
+    oncoming_speed: tuple[float, float] = _f((0.4, 0.7), "desired-speed range of oncoming cars (m/s)",
+                                             lo=0.0, lo_open=True)
+    oncoming_gap: tuple[float, float] = _f((6.0, 14.0), "spawn gap range between oncoming cars (m)",
+                                           lo=0.5)
+    max_oncoming: int = _f(4, "pool of oncoming cars alive at once", lo=0, hi=64)
+    car_length: float = _f(0.7, "length of a mover car (m)", lo=0.0, lo_open=True)
+    car_width: float = _f(0.4, "width of a mover car (m)", lo=0.0, lo_open=True)
+    traffic: TrafficConfig = _sub(lambda: TrafficConfig(yield_to_ego=True),
+                                  "the movers' driver model (oncoming cars yield to the ego)")
+
+
+@dataclass(frozen=True)
+class CrossingConfig(EnvConfig):
+    """Crossing (paper Fig. 17): the ego crosses a two-way main road carrying dense traffic."""
+
+    resolution: float = _f(0.5, "metres per grid cell", lo=0.05, hi=5.0)
+    size: float = _f(20.0, "side of the square map (m)", lo=8.0, hi=500.0)
+    lane_width: float = _f(1.5, "width of each main-road lane and of the side road (m)", lo=0.5, hi=10.0)
+    traffic_speed: tuple[float, float] = _f((0.5, 0.8), "desired-speed range of the cars (m/s)", lo=0.0,
+                                            lo_open=True)
+    traffic_gap: tuple[float, float] = _f((2.5, 7.0), "spawn gap range between cars in a lane (m)", lo=0.5)
+    cars_per_lane: int = _f(8, "pool of cars per lane", lo=0, hi=64)
+    car_length: float = _f(0.7, "length of a mover car (m)", lo=0.0, lo_open=True)
+    car_width: float = _f(0.4, "width of a mover car (m)", lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class GridMapConfig(EnvConfig):
+    """GridMap: any grid (a built-in name or a Moving AI ``.map`` path) with random start, goal and movers."""
+
+    map: str = _f("map5", "built-in map name ('map4', 'map5', ...) or a path to a Moving AI .map file")
+    resolution: float = _f(1.0, "metres per grid cell", lo=0.05, hi=10.0)
+    endpoints: str = _f("random", "'random' start/goal, or 'builtin' (the map's S and G marks)",
+                        choices=("random", "builtin"))
+    min_goal_distance: float = _f(8.0, "random start and goal at least this far apart (m, straight line)",
+                                  lo=0.0)
+    movers: int = _f(10, "number of movers", lo=0, hi=256)
+    mover_speed: tuple[float, float] = _f((0.2, 0.6), "desired-speed range of the movers (m/s)", lo=0.0,
+                                          lo_open=True)
+    mover_radius: float = _f(0.3, "radius of a (disc) mover (m)", lo=0.0, lo_open=True)
+    mover_lane_length: tuple[float, float] = _f((3.0, 10.0), "length range of a mover's patrol line (m)",
+                                                lo=0.0, lo_open=True)
+    keep_clear: float = _f(1.0, "movers' patrol lines keep this far from the start and goal (m)", lo=0.0)
+
+
+@dataclass(frozen=True)
+class MixedConfig(GridMapConfig):
+    """Mixed (paper Fig. 18): built-in Map 4 (20x20) with static blocks and 10 movers of random heading
+    and speed, start and goal at the map's S and G marks."""
+
+    map: str = _f("map4", "built-in map name ('map4', 'map5', ...) or a path to a Moving AI .map file")
+    endpoints: str = _f("builtin", "'random' start/goal, or 'builtin' (the map's S and G marks)",
+                        choices=("random", "builtin"))

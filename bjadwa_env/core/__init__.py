@@ -1,0 +1,1 @@
+"""The world model: pymunk physics, traffic behaviours, geometry/sensors, reference path, rewards."""

@@ -1,0 +1,317 @@
+"""Compiled geometry of the world: static rectangles from the grid, exact lidar rays, clearances.
+
+All functions are ``numba.njit(cache=True)``; world units are metres and the grid convention is
+``planners.grid`` (cell ``(x, y)`` spans ``[x·r, (x+1)·r) × [y·r, (y+1)·r)``). The area outside the
+map counts as blocked everywhere (it is walled off in the pymunk space too).
+
+Mover footprints are either discs (``kind == 0``: ``radius``) or oriented rectangles
+(``kind == 1``: half length ``hl`` along the heading, half width ``hw``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+INF = np.inf
+
+
+@njit(cache=True)
+def merge_blocked_cells(blocked: np.ndarray) -> np.ndarray:
+    """Cover the blocked cells with few axis-aligned rectangles (greedy, row runs grown downwards).
+
+    Returns ``(R, 4)`` int64 rows ``(x0, y0, x1, y1)`` of half-open cell ranges; the rectangles are
+    disjoint and their union is exactly the blocked set.
+    """
+    h, w = blocked.shape
+    used = np.zeros((h, w), dtype=np.bool_)
+    out = np.empty((h * w, 4), dtype=np.int64)
+    n = 0
+    for y in range(h):
+        x = 0
+        while x < w:
+            if not blocked[y, x] or used[y, x]:
+                x += 1
+                continue
+            x1 = x
+            while x1 < w and blocked[y, x1] and not used[y, x1]:
+                x1 += 1
+            y1 = y + 1
+            while y1 < h:
+                ok = True
+                for c in range(x, x1):
+                    if not blocked[y1, c] or used[y1, c]:
+                        ok = False
+                        break
+                if not ok:
+                    break
+                y1 += 1
+            for yy in range(y, y1):
+                for c in range(x, x1):
+                    used[yy, c] = True
+            out[n, 0] = x
+            out[n, 1] = y
+            out[n, 2] = x1
+            out[n, 3] = y1
+            n += 1
+            x = x1
+    return out[:n].copy()
+
+
+@njit(cache=True)
+def ray_grid(blocked: np.ndarray, res: float, ox: float, oy: float, dx: float, dy: float,
+             max_range: float) -> float:
+    """Distance along the unit ray ``(dx, dy)`` from ``(ox, oy)`` to the first blocked cell (or the
+    map edge), capped at ``max_range``. Exact cell traversal (Amanatides & Woo 1987)."""
+    h, w = blocked.shape
+    gx = ox / res
+    gy = oy / res
+    cx = int(np.floor(gx))
+    cy = int(np.floor(gy))
+    if cx < 0 or cy < 0 or cx >= w or cy >= h or blocked[cy, cx]:
+        return 0.0
+    step_x = 1 if dx > 0 else -1
+    step_y = 1 if dy > 0 else -1
+    if dx != 0.0:
+        t_dx = res / abs(dx)
+        nx = (cx + 1) * res if dx > 0 else cx * res
+        t_x = (nx - ox) / dx
+    else:
+        t_dx = INF
+        t_x = INF
+    if dy != 0.0:
+        t_dy = res / abs(dy)
+        ny = (cy + 1) * res if dy > 0 else cy * res
+        t_y = (ny - oy) / dy
+    else:
+        t_dy = INF
+        t_y = INF
+    while True:
+        if t_x < t_y:
+            t = t_x
+            cx += step_x
+            t_x += t_dx
+        else:
+            t = t_y
+            cy += step_y
+            t_y += t_dy
+        if t >= max_range:
+            return max_range
+        if cx < 0 or cy < 0 or cx >= w or cy >= h or blocked[cy, cx]:
+            return t
+
+
+@njit(cache=True)
+def ray_circle(ox: float, oy: float, dx: float, dy: float, cx: float, cy: float, r: float) -> float:
+    """Smallest ``t >= 0`` with ``|o + t·d - c| = r`` (``inf`` if missed; 0 if ``o`` is inside)."""
+    px = ox - cx
+    py = oy - cy
+    c = px * px + py * py - r * r
+    if c <= 0.0:
+        return 0.0
+    b = px * dx + py * dy
+    if b >= 0.0:
+        return INF
+    disc = b * b - c
+    if disc < 0.0:
+        return INF
+    return -b - np.sqrt(disc)
+
+
+@njit(cache=True)
+def ray_box(ox: float, oy: float, dx: float, dy: float, cx: float, cy: float, ang: float,
+            hl: float, hw: float) -> float:
+    """Smallest ``t >= 0`` at which the ray enters the oriented rectangle (slab method)."""
+    c = np.cos(ang)
+    s = np.sin(ang)
+    # ray in the box frame
+    rx = (ox - cx) * c + (oy - cy) * s
+    ry = -(ox - cx) * s + (oy - cy) * c
+    ux = dx * c + dy * s
+    uy = -dx * s + dy * c
+    t0 = -INF
+    t1 = INF
+    if ux != 0.0:
+        a = (-hl - rx) / ux
+        b = (hl - rx) / ux
+        if a > b:
+            a, b = b, a
+        t0 = max(t0, a)
+        t1 = min(t1, b)
+    elif abs(rx) > hl:
+        return INF
+    if uy != 0.0:
+        a = (-hw - ry) / uy
+        b = (hw - ry) / uy
+        if a > b:
+            a, b = b, a
+        t0 = max(t0, a)
+        t1 = min(t1, b)
+    elif abs(ry) > hw:
+        return INF
+    if t1 < t0 or t1 < 0.0:
+        return INF
+    return max(t0, 0.0)
+
+
+@njit(cache=True)
+def lidar_scan(blocked: np.ndarray, res: float, x: float, y: float, phi: float, max_range: float,
+               mpos: np.ndarray, mang: np.ndarray, mext: np.ndarray, mkind: np.ndarray,
+               mactive: np.ndarray, out: np.ndarray) -> None:
+    """Ranges of ``len(out)`` rays at ``phi + 2πk/N`` from ``(x, y)`` against the grid and the active
+    movers, each capped at ``max_range``, written into ``out`` (metres)."""
+    n = out.shape[0]
+    m = mpos.shape[0]
+    for k in range(n):
+        a = phi + 2.0 * np.pi * k / n
+        dx = np.cos(a)
+        dy = np.sin(a)
+        t = ray_grid(blocked, res, x, y, dx, dy, max_range)
+        for j in range(m):
+            if not mactive[j]:
+                continue
+            if mkind[j] == 0:
+                tj = ray_circle(x, y, dx, dy, mpos[j, 0], mpos[j, 1], mext[j, 0])
+            else:
+                tj = ray_box(x, y, dx, dy, mpos[j, 0], mpos[j, 1], mang[j], mext[j, 0], mext[j, 1])
+            if tj < t:
+                t = tj
+        out[k] = t
+
+
+@njit(cache=True)
+def _seg_point_dist(ax: float, ay: float, bx: float, by: float, px: float, py: float) -> float:
+    ex = bx - ax
+    ey = by - ay
+    den = ex * ex + ey * ey
+    t = 0.0
+    if den > 0.0:
+        t = ((px - ax) * ex + (py - ay) * ey) / den
+        t = min(1.0, max(0.0, t))
+    qx = ax + t * ex - px
+    qy = ay + t * ey - py
+    return np.sqrt(qx * qx + qy * qy)
+
+
+@njit(cache=True)
+def _point_in_poly(poly: np.ndarray, px: float, py: float) -> bool:
+    # convex polygon, either orientation
+    sign = 0.0
+    n = poly.shape[0]
+    for i in range(n):
+        ax, ay = poly[i, 0], poly[i, 1]
+        bx, by = poly[(i + 1) % n, 0], poly[(i + 1) % n, 1]
+        cr = (bx - ax) * (py - ay) - (by - ay) * (px - ax)
+        if cr != 0.0:
+            if sign == 0.0:
+                sign = cr
+            elif sign * cr < 0.0:
+                return False
+    return True
+
+
+@njit(cache=True)
+def poly_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Distance between two convex polygons (0 if they overlap)."""
+    na = a.shape[0]
+    nb = b.shape[0]
+    if _point_in_poly(a, b[0, 0], b[0, 1]) or _point_in_poly(b, a[0, 0], a[0, 1]):
+        return 0.0
+    best = INF
+    for i in range(na):
+        for j in range(nb):
+            d = _seg_point_dist(b[j, 0], b[j, 1], b[(j + 1) % nb, 0], b[(j + 1) % nb, 1], a[i, 0], a[i, 1])
+            if d < best:
+                best = d
+            d = _seg_point_dist(a[i, 0], a[i, 1], a[(i + 1) % na, 0], a[(i + 1) % na, 1], b[j, 0], b[j, 1])
+            if d < best:
+                best = d
+    # edges crossing without a vertex inside
+    for i in range(na):
+        ax, ay = a[i, 0], a[i, 1]
+        bx, by = a[(i + 1) % na, 0], a[(i + 1) % na, 1]
+        for j in range(nb):
+            cx, cy = b[j, 0], b[j, 1]
+            ex, ey = b[(j + 1) % nb, 0], b[(j + 1) % nb, 1]
+            d1 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+            d2 = (bx - ax) * (ey - ay) - (by - ay) * (ex - ax)
+            d3 = (ex - cx) * (ay - cy) - (ey - cy) * (ax - cx)
+            d4 = (ex - cx) * (by - cy) - (ey - cy) * (bx - cx)
+            if d1 * d2 < 0.0 and d3 * d4 < 0.0:
+                return 0.0
+    return best
+
+
+@njit(cache=True)
+def box_corners(x: float, y: float, ang: float, hl: float, hw: float, out: np.ndarray) -> None:
+    """The four corners (counter-clockwise in a y-up frame) of an oriented rectangle into ``out``."""
+    c = np.cos(ang)
+    s = np.sin(ang)
+    lx = (hl, -hl, -hl, hl)
+    ly = (hw, hw, -hw, -hw)
+    for i in range(4):
+        out[i, 0] = x + lx[i] * c - ly[i] * s
+        out[i, 1] = y + lx[i] * s + ly[i] * c
+
+
+@njit(cache=True)
+def ego_clearance(blocked: np.ndarray, res: float, x: float, y: float, phi: float, hl: float, hw: float,
+                  mpos: np.ndarray, mang: np.ndarray, mext: np.ndarray, mkind: np.ndarray,
+                  mactive: np.ndarray, cap: float) -> tuple[float, float]:
+    """Exact distances (static, moving) from the ego rectangle to the blocked cells (and the map edge)
+    and to the nearest active mover, each capped at ``cap`` metres."""
+    h, w = blocked.shape
+    ego = np.empty((4, 2))
+    box_corners(x, y, phi, hl, hw, ego)
+    reach = np.sqrt(hl * hl + hw * hw) + cap
+    cell = np.empty((4, 2))
+    d_static = cap
+    x0 = int(np.floor((x - reach) / res))
+    x1 = int(np.floor((x + reach) / res))
+    y0 = int(np.floor((y - reach) / res))
+    y1 = int(np.floor((y + reach) / res))
+    for cy in range(y0, y1 + 1):
+        for cx in range(x0, x1 + 1):
+            if 0 <= cx < w and 0 <= cy < h and not blocked[cy, cx]:
+                continue
+            # a blocked cell or one outside the map: its square
+            ccx = (cx + 0.5) * res
+            ccy = (cy + 0.5) * res
+            # quick reject by centre distance
+            ddx = abs(ccx - x) - 0.5 * res
+            ddy = abs(ccy - y) - 0.5 * res
+            lower = np.sqrt(max(ddx, 0.0) ** 2 + max(ddy, 0.0) ** 2) - np.sqrt(hl * hl + hw * hw)
+            if lower >= d_static:
+                continue
+            box_corners(ccx, ccy, 0.0, 0.5 * res, 0.5 * res, cell)
+            d = poly_distance(ego, cell)
+            if d < d_static:
+                d_static = d
+    d_moving = cap
+    other = np.empty((4, 2))
+    for j in range(mpos.shape[0]):
+        if not mactive[j]:
+            continue
+        if mkind[j] == 0:
+            d = _poly_point_distance(ego, mpos[j, 0], mpos[j, 1]) - mext[j, 0]
+            if d < 0.0:
+                d = 0.0
+        else:
+            box_corners(mpos[j, 0], mpos[j, 1], mang[j], mext[j, 0], mext[j, 1], other)
+            d = poly_distance(ego, other)
+        if d < d_moving:
+            d_moving = d
+    return d_static, d_moving
+
+
+@njit(cache=True)
+def _poly_point_distance(poly: np.ndarray, px: float, py: float) -> float:
+    if _point_in_poly(poly, px, py):
+        return 0.0
+    best = INF
+    n = poly.shape[0]
+    for i in range(n):
+        d = _seg_point_dist(poly[i, 0], poly[i, 1], poly[(i + 1) % n, 0], poly[(i + 1) % n, 1], px, py)
+        if d < best:
+            best = d
+    return best

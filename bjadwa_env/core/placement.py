@@ -1,0 +1,125 @@
+"""Random placement: start/goal cells and the movers' patrol lines, all checked against the grid.
+
+``point_clearance`` is the exact distance from a point to the nearest blocked cell square (or the
+map's outside); a disc of radius ``r`` moving along a segment is accepted when the clearance at
+samples spaced ``h = r/4`` apart is at least ``r + h/2`` (between two samples the centre is within
+``h/2`` of one of them, so the disc never touches a blocked cell).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from bjadwa_env.core.geometry import ray_grid
+from planners.grid import GridMap
+
+
+@njit(cache=True)
+def point_clearance(blocked: np.ndarray, res: float, x: float, y: float, cap: float) -> float:
+    """Distance (m) from ``(x, y)`` to the nearest blocked cell or the map edge, capped at ``cap``."""
+    h, w = blocked.shape
+    best = cap
+    edge = min(x, y, w * res - x, h * res - y)
+    if edge < best:
+        best = max(edge, 0.0)
+    x0 = int(np.floor((x - cap) / res))
+    x1 = int(np.floor((x + cap) / res))
+    y0 = int(np.floor((y - cap) / res))
+    y1 = int(np.floor((y + cap) / res))
+    for cy in range(max(y0, 0), min(y1, h - 1) + 1):
+        for cx in range(max(x0, 0), min(x1, w - 1) + 1):
+            if not blocked[cy, cx]:
+                continue
+            dx = max(cx * res - x, 0.0, x - (cx + 1) * res)
+            dy = max(cy * res - y, 0.0, y - (cy + 1) * res)
+            d = np.sqrt(dx * dx + dy * dy)
+            if d < best:
+                best = d
+    return best
+
+
+@njit(cache=True)
+def disc_path_clear(blocked: np.ndarray, res: float, x0: float, y0: float, x1: float, y1: float,
+                    r: float) -> bool:
+    """True if a disc of radius ``r`` sweeping from ``(x0, y0)`` to ``(x1, y1)`` touches no blocked cell."""
+    h = r / 4.0
+    length = np.sqrt((x1 - x0) ** 2 + (y1 - y0) ** 2)
+    n = int(np.ceil(length / h)) + 1
+    for i in range(n + 1):
+        t = min(1.0, i / n)
+        if point_clearance(blocked, res, x0 + t * (x1 - x0), y0 + t * (y1 - y0), r + h) < r + 0.5 * h:
+            return False
+    return True
+
+
+def _seg_point_distance(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> float:
+    d = b - a
+    den = float(d @ d)
+    t = 0.0 if den == 0 else float(np.clip((p - a) @ d / den, 0.0, 1.0))
+    return float(np.hypot(*(a + t * d - p)))
+
+
+def free_cells(grid: GridMap, radius: float) -> np.ndarray:
+    """Cells ``(K, 2)`` ``(x, y)`` whose centre has at least ``radius`` of exact clearance."""
+    ys, xs = np.nonzero(~grid.blocked)
+    keep = [i for i in range(len(xs)) if point_clearance(
+        grid.blocked, grid.resolution, (xs[i] + 0.5) * grid.resolution, (ys[i] + 0.5) * grid.resolution,
+        radius + 1e-9) >= radius]
+    return np.stack([xs[keep], ys[keep]], axis=1) if keep else np.empty((0, 2), dtype=np.int64)
+
+
+def random_endpoints(grid: GridMap, rng: np.random.Generator, radius: float, min_distance: float,
+                     tries: int = 200) -> tuple[tuple[int, int], tuple[int, int]]:
+    """A random start and goal cell, both with ``radius`` clearance, at least ``min_distance`` apart
+    (straight line, metres). Reachability is checked by the caller with the planner."""
+    cells = free_cells(grid, radius)
+    if len(cells) < 2:
+        raise ValueError(f"map {grid.name!r} has fewer than two cells where the car fits (radius {radius} m)")
+    for _ in range(tries):
+        i, j = rng.choice(len(cells), size=2, replace=False)
+        if np.hypot(*(cells[i] - cells[j])) * grid.resolution >= min_distance:
+            return (int(cells[i, 0]), int(cells[i, 1])), (int(cells[j, 0]), int(cells[j, 1]))
+    raise ValueError(f"map {grid.name!r}: no start/goal pair at least {min_distance} m apart found; "
+                     "lower min_goal_distance")
+
+
+def patrol_lanes(grid: GridMap, rng: np.random.Generator, n: int, radius: float,
+                 length_range: tuple[float, float], avoid: list[np.ndarray], avoid_distance: float,
+                 tries: int = 100) -> list[tuple[float, float, float, float]]:
+    """Up to ``n`` straight patrol lines ``(x0, y0, x1, y1)`` of random heading for discs of ``radius``:
+    free of obstacles for the disc and at least ``avoid_distance`` from each point in ``avoid``."""
+    res = grid.resolution
+    cells = free_cells(grid, radius)
+    lanes: list[tuple[float, float, float, float]] = []
+    if len(cells) == 0:
+        return lanes
+    offsets = np.linspace(-radius, radius, 5)
+    for _ in range(n):
+        for _ in range(tries):
+            c = (cells[rng.integers(len(cells))] + 0.5) * res
+            theta = rng.uniform(-np.pi, np.pi)
+            want = rng.uniform(*length_range)
+            u = np.array([np.cos(theta), np.sin(theta)])
+            nrm = np.array([-u[1], u[0]])
+            reach = []
+            for sign in (1.0, -1.0):
+                t = want
+                for off in offsets:
+                    o = c + off * nrm
+                    t = min(t, ray_grid(grid.blocked, res, o[0], o[1], sign * u[0], sign * u[1], want))
+                reach.append(max(0.0, t - radius - 0.25 * res))
+            back = min(reach[1], 0.5 * want)
+            fwd = min(reach[0], want - back)
+            back = min(reach[1], want - fwd)
+            if fwd + back < length_range[0]:
+                continue
+            a = c - back * u
+            b = c + fwd * u
+            if any(_seg_point_distance(a, b, p) < avoid_distance for p in avoid):
+                continue
+            if not disc_path_clear(grid.blocked, res, a[0], a[1], b[0], b[1], radius):
+                continue
+            lanes.append((float(a[0]), float(a[1]), float(b[0]), float(b[1])))
+            break
+    return lanes

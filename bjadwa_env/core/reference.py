@@ -1,0 +1,97 @@
+"""The reference path: planned on the grid by ``planners.plan`` and tracked along its arc length.
+
+The ego's progress is the arc length ``s`` of its projection onto the polyline; the projection is
+searched only among segments within a window of arc length around the previous one, so a path
+that doubles back past itself does not make the progress jump.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from planners.api import plan
+from planners.grid import GridMap
+
+
+def plan_reference(grid: GridMap, start: tuple[int, int], goal: tuple[int, int], method: str,
+                   inflation: float) -> np.ndarray | None:
+    """World path ``(N, 2)`` (metres) from cell ``start`` to cell ``goal``, or ``None`` if there is none.
+
+    The search runs on the grid inflated by ``inflation`` metres when start and goal are free there
+    and it connects them, else on the raw grid (narrow passages stay usable).
+    """
+    candidates = []
+    if inflation > 0:
+        inflated = grid.inflated(inflation)
+        if not inflated[start[1], start[0]] and not inflated[goal[1], goal[0]]:
+            candidates.append(GridMap(inflated, grid.resolution, grid.name + "+inflated"))
+    candidates.append(grid)
+    for g in candidates:
+        result = plan(g, start, goal, method=method)
+        if result.success:
+            return result.world_path(grid.resolution)
+    return None
+
+
+def arc_lengths(path: np.ndarray) -> np.ndarray:
+    """Cumulative arc length ``(N,)`` of a polyline, 0 at its start."""
+    d = np.hypot(*np.diff(path, axis=0).T)
+    return np.concatenate([[0.0], np.cumsum(d)])
+
+
+@njit(cache=True)
+def project(path: np.ndarray, cum: np.ndarray, x: float, y: float, s_prev: float,
+            window: float) -> tuple[float, float, float]:
+    """Project ``(x, y)`` onto the polyline among the segments overlapping ``[s_prev − window,
+    s_prev + window]``. Returns ``(s, signed lateral error, tangent heading)``; the lateral error is
+    positive to the left of the path (``+y`` side of a path along ``+x``)."""
+    n = path.shape[0]
+    best = np.inf
+    best_s = 0.0
+    best_e = 0.0
+    best_h = 0.0
+    if n == 1:
+        return 0.0, 0.0, 0.0
+    for i in range(n - 1):
+        if cum[i + 1] < s_prev - window or cum[i] > s_prev + window:
+            continue
+        ax, ay = path[i, 0], path[i, 1]
+        ex = path[i + 1, 0] - ax
+        ey = path[i + 1, 1] - ay
+        seg = np.sqrt(ex * ex + ey * ey)
+        if seg == 0.0:
+            continue
+        t = ((x - ax) * ex + (y - ay) * ey) / (seg * seg)
+        t = min(1.0, max(0.0, t))
+        qx = ax + t * ex
+        qy = ay + t * ey
+        d2 = (x - qx) ** 2 + (y - qy) ** 2
+        if d2 < best:
+            best = d2
+            best_s = cum[i] + t * seg
+            best_e = (ex * (y - ay) - ey * (x - ax)) / seg
+            best_h = np.arctan2(ey, ex)
+    return best_s, best_e, best_h
+
+
+@njit(cache=True)
+def point_at(path: np.ndarray, cum: np.ndarray, s: float) -> tuple[float, float]:
+    """The point at arc length ``s`` (clamped to the ends)."""
+    n = path.shape[0]
+    if s <= 0.0 or n == 1:
+        return path[0, 0], path[0, 1]
+    if s >= cum[n - 1]:
+        return path[n - 1, 0], path[n - 1, 1]
+    lo = 0
+    hi = n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if cum[mid] <= s:
+            lo = mid
+        else:
+            hi = mid
+    seg = cum[hi] - cum[lo]
+    t = 0.0 if seg == 0.0 else (s - cum[lo]) / seg
+    return (path[lo, 0] + t * (path[hi, 0] - path[lo, 0]),
+            path[lo, 1] + t * (path[hi, 1] - path[lo, 1]))

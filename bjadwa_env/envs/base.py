@@ -1,0 +1,278 @@
+"""``BjadwaEnv``: the Gymnasium env every scenario specialises.
+
+A scenario subclass supplies its config class, the map diagonal (for the observation scale) and
+``_generate(rng) -> Layout`` — the grid, start and goal cells, the start heading and the movers —
+for each episode. This class does the rest: the reference path (``planners.plan``), the pymunk
+world, the ego's bicycle model (``planners.vehicle.step_state``, the function the DWA predicts
+with), the movers' driver model, lidar, reward, termination and rendering.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+
+from bjadwa_env.action import ContinuousAction
+from bjadwa_env.config import EnvConfig, from_dict
+from bjadwa_env.core.geometry import ego_clearance, lidar_scan
+from bjadwa_env.core.physics import World
+from bjadwa_env.core.reference import arc_lengths, plan_reference, project
+from bjadwa_env.core.rewards import reward_terms
+from bjadwa_env.core.traffic import Traffic
+from bjadwa_env.observation import observation_type
+from planners.grid import GridMap
+from planners.obstacles import MovingObstacles
+from planners.vehicle import step_state
+
+#: clearances (``info["clearance"]``, ``info["min_clearance"]``) are exact up to this distance (m)
+CLEARANCE_CAP = 3.0
+#: the ego counts as moving at a collision when its speed exceeds this (m/s)
+MOVING_SPEED = 1e-3
+#: arc-length window (m) around the previous projection searched for the new one
+PROJECTION_WINDOW = 2.0
+#: attempts at generating a layout with a reachable goal before giving up
+MAX_LAYOUT_ATTEMPTS = 200
+
+
+@dataclass
+class Layout:
+    """One episode's world: grid, start/goal cells, start heading (``None``: along the path), the
+    movers (already placed) and, per flow lane, the spawn-gap and speed ranges."""
+
+    grid: GridMap
+    start: tuple[int, int]
+    goal: tuple[int, int]
+    heading: float | None
+    traffic: Traffic
+    spawn_gap: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    spawn_speed: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+
+
+class BjadwaEnv(gym.Env):
+    """Base class of the bjadwa scenarios (see the subclasses for the classic-control docs)."""
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
+    config_class: ClassVar[type[EnvConfig]] = EnvConfig
+
+    def __init__(self, render_mode: str | None = None, config: dict[str, Any] | EnvConfig | None = None):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, "
+                             f"got {render_mode!r}")
+        self.render_mode = render_mode
+        self.config = from_dict(self.config_class, config)
+        cfg = self.config
+        self.vehicle = cfg.vehicle.params()
+        self.dt = float(cfg.dt)
+        self._limits = self.vehicle.as_array()
+        self.action_type = ContinuousAction(cfg.vehicle)
+        self.action_space = self.action_type.space
+        self.observation_type = observation_type(cfg.observation, cfg.vehicle, self._map_diagonal())
+        self.observation_space = self.observation_type.space
+        self._half = (0.5 * self.vehicle.length, 0.5 * self.vehicle.width)
+        self._lidar = np.zeros(cfg.observation.lidar_beams)
+        self._world: World | None = None
+        self._renderer = None
+        self._debug_rollouts: np.ndarray | None = None
+        self._state = np.zeros(5)
+
+    # ------------------------------------------------------------------ scenario hooks
+    def _map_diagonal(self) -> float:
+        raise NotImplementedError
+
+    def _generate(self, rng: np.random.Generator) -> Layout:
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ the contract
+    @property
+    def grid(self) -> GridMap:
+        """The episode's occupancy grid (metres via ``grid.resolution``)."""
+        return self._layout.grid
+
+    @property
+    def ego_state(self) -> np.ndarray:
+        """A fresh ``(5,)`` float64 ``(x, y, heading, speed, steering)`` (``planners.vehicle`` layout)."""
+        return self._state.copy()
+
+    @property
+    def movers(self) -> MovingObstacles:
+        """Snapshot of the active moving obstacles."""
+        return self.traffic.snapshot()
+
+    @property
+    def goal(self) -> np.ndarray:
+        """Goal point ``(2,)`` in metres (a fresh array)."""
+        return self.goal_array.copy()
+
+    @property
+    def reference_path(self) -> np.ndarray:
+        """The planned global path ``(N, 2)`` in metres (a fresh array)."""
+        return self._path.copy()
+
+    def action_to_command(self, action: np.ndarray) -> tuple[float, float]:
+        """``(v_cmd, δ_cmd)`` for an action (see ``bjadwa_env.action``)."""
+        return self.action_type.to_command(action)
+
+    def command_to_action(self, v: float, delta: float) -> np.ndarray:
+        """The float32 ``(2,)`` action commanding speed ``v`` and steering ``delta``."""
+        return self.action_type.to_action(v, delta)
+
+    def set_debug_rollouts(self, rollouts: np.ndarray | None) -> None:
+        """Candidate trajectories ``(n, T, >=2)`` (x, y first) to draw on the next frames; ``None`` clears."""
+        if rollouts is None:
+            self._debug_rollouts = None
+            return
+        r = np.asarray(rollouts, dtype=np.float64)
+        if r.ndim == 2:
+            r = r[None]
+        if r.ndim != 3 or r.shape[2] < 2:
+            raise ValueError(f"rollouts must be (n, T, >=2) with x, y first, got shape {r.shape}")
+        self._debug_rollouts = r[:, :, :2].copy()
+
+    # ------------------------------------------------------------------ gymnasium API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        if options:
+            raise ValueError(f"reset options are not supported, got keys {sorted(options)}")
+        cfg = self.config
+        for _ in range(MAX_LAYOUT_ATTEMPTS):
+            layout = self._generate(self.np_random)
+            path = plan_reference(layout.grid, layout.start, layout.goal, cfg.planner, cfg.plan_inflation)
+            if path is not None and len(path) >= 2:
+                break
+        else:
+            raise RuntimeError(f"{type(self).__name__}: no layout with a reachable goal in "
+                               f"{MAX_LAYOUT_ATTEMPTS} attempts; check the map and config")
+        self._layout = layout
+        self.traffic = layout.traffic
+        self._spawn_gap = layout.spawn_gap
+        self._spawn_speed = layout.spawn_speed
+        self._draw_spawns(np.ones(len(self.traffic.lanes.length), dtype=bool))
+        self._path = np.ascontiguousarray(path)
+        self._cum = arc_lengths(self._path)
+        self.goal_array = self._path[-1].copy()
+        heading = layout.heading
+        if heading is None:
+            d = self._path[1] - self._path[0]
+            heading = float(np.arctan2(d[1], d[0]))
+        self._state = np.array([self._path[0, 0], self._path[0, 1], heading, 0.0, 0.0])
+        world = self._world
+        if world is None or world.grid is not layout.grid or not world.matches(self.traffic):
+            world = World(layout.grid, self.vehicle.length, self.vehicle.width, self.traffic)
+        world.sync(self._state, self.traffic)
+        self._world = world
+        self._s = 0.0
+        self._s_max = 0.0
+        self._lat = 0.0
+        self._tan = heading
+        self._t = 0
+        self._debug_rollouts = None
+        self._scan()
+        c_static, c_moving = self._clearances()
+        self._min_clearance = min(c_static, c_moving)
+        obs = self.observation_type.observe(self)
+        info = self._info(False, "none", False, c_static, c_moving, {})
+        if self.render_mode == "human":
+            self.render()
+        return obs, info
+
+    def step(self, action: np.ndarray):
+        v_cmd, d_cmd = self.action_type.to_command(action)
+        state = self._state
+        v0, d0 = state[3], state[4]
+        self.traffic.update(state, self.vehicle.radius, self.dt)
+        if self.traffic.spawned.any():
+            self._draw_spawns(self.traffic.spawned)
+        step_state(state, v_cmd, d_cmd, self._limits, self.dt, state)
+        self._world.step(state, self.traffic, self.dt)
+        self._t += 1
+        hit_static, hit_moving = self._world.ego_contacts()
+        s, lat, tan = project(self._path, self._cum, state[0], state[1], self._s, PROJECTION_WINDOW)
+        self._s, self._lat, self._tan = s, lat, tan
+        gained = max(0.0, s - self._s_max)
+        self._s_max = max(self._s_max, s)
+        dist = float(np.hypot(state[0] - self.goal_array[0], state[1] - self.goal_array[1]))
+        collided = hit_static or hit_moving
+        collision = "moving" if hit_moving else ("static" if hit_static else "none")
+        reached = (not collided) and dist <= self.config.goal_tolerance
+        self._scan()
+        c_static, c_moving = self._clearances()
+        self._min_clearance = min(self._min_clearance, c_static, c_moving)
+        terms = reward_terms(self.config.reward, gained, reached, collided, state[3] - v0, state[4] - d0,
+                             self.vehicle.max_accel * self.dt, self.vehicle.max_steer_rate * self.dt)
+        reward = float(sum(terms.values()))
+        ego_moving = bool(collided and abs(state[3]) > MOVING_SPEED)
+        obs = self.observation_type.observe(self)
+        info = self._info(reached, collision, ego_moving, c_static, c_moving, terms, dist)
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, bool(reached or collided), False, info
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        if self._renderer is None:
+            from bjadwa_env.render import Renderer
+
+            self._renderer = Renderer(self.render_mode, self.metadata["render_fps"])
+        return self._renderer.draw(self)
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # ------------------------------------------------------------------ internals
+    def _draw_spawns(self, lanes: np.ndarray) -> None:
+        t = self.traffic
+        rng = self.np_random
+        for ln in np.flatnonzero(lanes):
+            if ln < len(self._spawn_gap):
+                t.next_gap[ln] = rng.uniform(*self._spawn_gap[ln])
+                t.next_speed[ln] = rng.uniform(*self._spawn_speed[ln])
+
+    def _scan(self) -> None:
+        if len(self._lidar) == 0:
+            return
+        st = self._state
+        rng = self.config.observation.lidar_range
+        if self.config.observation.lidar_backend == "pymunk":
+            self._world.lidar(st[0], st[1], st[2], len(self._lidar), rng, self._lidar)
+        else:
+            t = self.traffic
+            lidar_scan(self._layout.grid.blocked, self._layout.grid.resolution, st[0], st[1], st[2], rng,
+                       t.pos, t.ang, t.ext, t.kind, t.active, self._lidar)
+
+    def _clearances(self) -> tuple[float, float]:
+        st = self._state
+        t = self.traffic
+        g = self._layout.grid
+        return ego_clearance(g.blocked, g.resolution, st[0], st[1], st[2], self._half[0], self._half[1],
+                             t.pos, t.ang, t.ext, t.kind, t.active, CLEARANCE_CAP)
+
+    def _info(self, reached: bool, collision: str, ego_moving: bool, c_static: float, c_moving: float,
+              terms: dict[str, float], dist: float | None = None) -> dict[str, Any]:
+        st = self._state
+        if dist is None:
+            dist = float(np.hypot(st[0] - self.goal_array[0], st[1] - self.goal_array[1]))
+        length = float(self._cum[-1])
+        return {
+            "is_success": bool(reached),
+            "collision": collision,
+            "collision_ego_moving": ego_moving,
+            "progress": float(min(1.0, self._s_max / length)) if length > 0 else 1.0,
+            "distance_to_goal": dist,
+            "clearance": float(min(c_static, c_moving)),
+            "clearance_static": float(c_static),
+            "clearance_moving": float(c_moving),
+            "min_clearance": float(self._min_clearance),
+            "reward_terms": terms,
+            "arc_length": float(self._s),
+            "lateral_error": float(self._lat),
+            "path_length": length,
+            "time": self._t * self.dt,
+            "n_movers": int(self.traffic.active.sum()),
+        }

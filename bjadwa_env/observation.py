@@ -1,0 +1,155 @@
+"""Observation types (chosen by ``config.observation.type``, highway-env style).
+
+``"flat"`` — one float32 ``Box`` of length ``6 + 2K + N`` (K = ``path_points``, N = ``lidar_beams``):
+
+====================  =============================================================  ==========
+index                 feature                                                        range
+====================  =============================================================  ==========
+0                     speed / max(|max_speed|, |min_speed|)                          [-1, 1]
+1                     steering angle / max_steer                                     [-1, 1]
+2                     lateral error to the reference path / max_tracking_error       [-1, 1] *
+3                     heading error to the path tangent / π                          [-1, 1]
+4, 5                  goal in the ego frame (forward, left) / map diagonal           [-1, 1] *
+6 … 5+2K              next K reference points at arc length s + k·path_spacing,      [-1, 1] *
+                      ego frame, / (K · path_spacing)
+6+2K … 5+2K+N         lidar ranges / lidar_range, ray k at heading + 2πk/N            [0, 1]
+====================  =============================================================  ==========
+
+``*`` saturates at ±1 (clipped) beyond its scale. The ego frame is x forward, y to the left of the
+heading (world y axis rotated; the world's y axis points down the printed map, so "left" is the
++y side in world terms).
+
+``"dict"`` — ``{"state": <the flat Box>, "movers": Box(-1, 1, (K_m, 5))}``: the K_m = ``movers``
+nearest active movers, nearest first, each ``(x, y) / mover_range`` (ego frame, clipped),
+``(vx, vy) / (2·max_speed)`` relative to the ego (ego frame, clipped), and 1.0 for a present row
+(rows beyond the active count are all zeros).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from numba import njit
+
+from bjadwa_env.config import ObservationConfig, VehicleConfig
+from bjadwa_env.core.reference import point_at
+
+
+class FlatObservation:
+    """The default float32 ``Box`` observation (layout in the module docstring)."""
+
+    def __init__(self, cfg: ObservationConfig, vehicle: VehicleConfig, diagonal: float):
+        self.cfg = cfg
+        self.k = cfg.path_points
+        self.n = cfg.lidar_beams
+        self.size = 6 + 2 * self.k + self.n
+        self.scales = np.array([
+            max(abs(vehicle.max_speed), abs(vehicle.min_speed)), vehicle.max_steer, cfg.max_tracking_error,
+            np.pi, diagonal, max(self.k, 1) * cfg.path_spacing, cfg.lidar_range, cfg.path_spacing])
+        low = -np.ones(self.size, dtype=np.float32)
+        low[6 + 2 * self.k:] = 0.0
+        self.box = spaces.Box(low, np.ones(self.size, dtype=np.float32), dtype=np.float32)
+
+    @property
+    def space(self) -> spaces.Space:
+        return self.box
+
+    def vector(self, env: Any) -> np.ndarray:
+        out = np.empty(self.size, dtype=np.float32)
+        _flat(out, env._state, env.goal_array, env._path, env._cum, env._s, env._lat, env._tan, self.k,
+              env._lidar, self.scales)
+        return out
+
+    def observe(self, env: Any) -> Any:
+        return self.vector(env)
+
+
+class DictObservation(FlatObservation):
+    """``{"state": flat Box, "movers": (K_m, 5) Box}`` (see the module docstring)."""
+
+    def __init__(self, cfg: ObservationConfig, vehicle: VehicleConfig, diagonal: float):
+        super().__init__(cfg, vehicle, diagonal)
+        self.km = cfg.movers
+        v_scale = 2.0 * max(abs(vehicle.max_speed), abs(vehicle.min_speed))
+        self.mover_scales = np.array([cfg.mover_range, v_scale])
+        self.dict_space = spaces.Dict({
+            "state": self.box,
+            "movers": spaces.Box(-1.0, 1.0, (self.km, 5), dtype=np.float32),
+        })
+
+    @property
+    def space(self) -> spaces.Space:
+        return self.dict_space
+
+    def observe(self, env: Any) -> Any:
+        movers = np.zeros((self.km, 5), dtype=np.float32)
+        t = env.traffic
+        _nearest_movers(movers, env._state, t.pos, t.vel, t.active, self.mover_scales)
+        return {"state": self.vector(env), "movers": movers}
+
+
+OBSERVATION_TYPES = {"flat": FlatObservation, "dict": DictObservation}
+
+
+def observation_type(cfg: ObservationConfig, vehicle: VehicleConfig, diagonal: float) -> FlatObservation:
+    return OBSERVATION_TYPES[cfg.type](cfg, vehicle, diagonal)
+
+
+@njit(cache=True)
+def _clip1(a: float) -> float:
+    return -1.0 if a < -1.0 else (1.0 if a > 1.0 else a)
+
+
+@njit(cache=True)
+def _flat(out, state, goal, path, cum, s, lat, tan, k, lidar, scales):
+    x, y, phi = state[0], state[1], state[2]
+    c = np.cos(phi)
+    sn = np.sin(phi)
+    out[0] = _clip1(state[3] / scales[0])
+    out[1] = _clip1(state[4] / scales[1])
+    out[2] = _clip1(lat / scales[2])
+    he = (phi - tan + np.pi) % (2.0 * np.pi) - np.pi
+    out[3] = _clip1(he / scales[3])
+    gx = goal[0] - x
+    gy = goal[1] - y
+    out[4] = _clip1((gx * c + gy * sn) / scales[4])
+    out[5] = _clip1((-gx * sn + gy * c) / scales[4])
+    for i in range(k):
+        px, py = point_at(path, cum, s + (i + 1) * scales[7])
+        px -= x
+        py -= y
+        out[6 + 2 * i] = _clip1((px * c + py * sn) / scales[5])
+        out[7 + 2 * i] = _clip1((-px * sn + py * c) / scales[5])
+    base = 6 + 2 * k
+    for i in range(lidar.shape[0]):
+        out[base + i] = min(1.0, lidar[i] / scales[6])
+
+
+@njit(cache=True)
+def _nearest_movers(out, state, pos, vel, active, scales):
+    x, y, phi = state[0], state[1], state[2]
+    c = np.cos(phi)
+    sn = np.sin(phi)
+    evx = state[3] * c
+    evy = state[3] * sn
+    m = pos.shape[0]
+    d2 = np.full(m, np.inf)
+    for j in range(m):
+        if active[j]:
+            d2[j] = (pos[j, 0] - x) ** 2 + (pos[j, 1] - y) ** 2
+    order = np.argsort(d2, kind="mergesort")
+    for r in range(min(out.shape[0], m)):
+        j = order[r]
+        if not active[j]:
+            break
+        rx = pos[j, 0] - x
+        ry = pos[j, 1] - y
+        vx = vel[j, 0] - evx
+        vy = vel[j, 1] - evy
+        out[r, 0] = _clip1((rx * c + ry * sn) / scales[0])
+        out[r, 1] = _clip1((-rx * sn + ry * c) / scales[0])
+        out[r, 2] = _clip1((vx * c + vy * sn) / scales[1])
+        out[r, 3] = _clip1((-vx * sn + vy * c) / scales[1])
+        out[r, 4] = 1.0
