@@ -220,7 +220,8 @@ class EnvConfig(_Validated):
     dt: float = _f(0.1, "control period (s); one pymunk step per control step", lo=0.0, lo_open=True, hi=1.0)
     planner: str = _f("astar", "global planner for the reference path (any planners.METHODS name)",
                       choices=tuple(METHODS))
-    plan_inflation: float = _f(0.2, "plan on the grid inflated by this radius (m)", lo=0.0)
+    plan_inflation: float = _f(0.4, "plan on the grid inflated by this radius (m; ~ the car's circumscribing "
+                               "radius)", lo=0.0)
     goal_tolerance: float = _f(0.5, "success when the ego reference point is this close to the goal (m)",
                                lo=0.0, lo_open=True)
     vehicle: VehicleConfig = _sub(VehicleConfig, "the ego car")

@@ -19,8 +19,9 @@ index                 feature                                                   
 heading (world y axis rotated; the world's y axis points down the printed map, so "left" is the
 +y side in world terms).
 
-``"dict"`` — ``{"state": <the flat Box>, "movers": Box(-1, 1, (K_m, 5))}``: the K_m = ``movers``
-nearest active movers, nearest first, each ``(x, y) / mover_range`` (ego frame, clipped),
+``"dict"`` — ``{"state": <the flat Box>, "movers": Box(-1, 1, (5·K_m,))}``: the K_m = ``movers``
+nearest active movers, nearest first, row-major (5 values per mover, 1-D so that
+stable-baselines3's ``MultiInputPolicy`` takes it without a warning): ``(x, y) / mover_range`` (ego frame, clipped),
 ``(vx, vy) / (2·max_speed)`` relative to the ego (ego frame, clipped), and 1.0 for a present row
 (rows beyond the active count are all zeros).
 """
@@ -67,7 +68,7 @@ class FlatObservation:
 
 
 class DictObservation(FlatObservation):
-    """``{"state": flat Box, "movers": (K_m, 5) Box}`` (see the module docstring)."""
+    """``{"state": flat Box, "movers": (5·K_m,) Box}`` (see the module docstring)."""
 
     def __init__(self, cfg: ObservationConfig, vehicle: VehicleConfig, diagonal: float):
         super().__init__(cfg, vehicle, diagonal)
@@ -76,7 +77,7 @@ class DictObservation(FlatObservation):
         self.mover_scales = np.array([cfg.mover_range, v_scale])
         self.dict_space = spaces.Dict({
             "state": self.box,
-            "movers": spaces.Box(-1.0, 1.0, (self.km, 5), dtype=np.float32),
+            "movers": spaces.Box(-1.0, 1.0, (5 * self.km,), dtype=np.float32),
         })
 
     @property
@@ -87,7 +88,7 @@ class DictObservation(FlatObservation):
         movers = np.zeros((self.km, 5), dtype=np.float32)
         t = env.traffic
         _nearest_movers(movers, env._state, t.pos, t.vel, t.active, self.mover_scales)
-        return {"state": self.vector(env), "movers": movers}
+        return {"state": self.vector(env), "movers": movers.reshape(-1)}
 
 
 OBSERVATION_TYPES = {"flat": FlatObservation, "dict": DictObservation}

@@ -49,8 +49,7 @@ class Renderer:
         self._background = pg.transform.scale(small, self.size)
         self._grid = grid
         if self.mode == "human" and self.window is None:
-            pg.init()
-            pg.display.init()
+            pg.display.init()  # display only: pg.init() would open the audio device too
             self.window = pg.display.set_mode(self.size)
             pg.display.set_caption(type(env).__name__)
             self.clock = pg.time.Clock()
