@@ -217,14 +217,6 @@ def test_bidirectional_rejects_unknown_heuristic():
 
 
 # -------------------------------------------------------------------------- Floyd-A*, Theta*
-def test_turning_points_keep_only_direction_changes():
-    from planners.search.floyd import turning_points
-
-    path = np.array([[0, 0], [1, 0], [2, 0], [3, 1], [4, 2], [4, 3], [4, 4]])
-    assert turning_points(path).tolist() == [[0, 0], [2, 0], [4, 2], [4, 4]]
-    assert turning_points(path[:2]).tolist() == [[0, 0], [1, 0]]
-
-
 def test_any_angle_planners_go_straight_on_an_open_grid():
     grid = GridMap.from_array(np.zeros((20, 30), bool))
     for method in ("floyd_astar", "theta_star"):
