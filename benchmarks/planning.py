@@ -110,37 +110,50 @@ def summarise(label: str, method: str, times: list[float], expanded: list[int | 
     }
 
 
-def bench_planner(grid: GridMap, scenarios: list, label: str, method: str, options: dict,
-                  repeat: int, rival=None) -> tuple[dict[str, Any], dict[int, Any], list]:
-    """One row; also returns the successful results by scenario index (for smoothing) and, when
-    ``rival(scenario)`` is given, its ``(output, time)`` per scenario, timed alternately with ours
-    (so both see the same machine load)."""
-    fn = get_planner(method)
-    times, expanded, ratios, turns = [], [], [], []
-    invalid = 0
-    results = {}
-    rival_out = []
+def bench_map(grid: GridMap, scenarios: list, variants: list, repeat: int,
+              rival=None) -> tuple[list[dict[str, Any]], dict[str, dict[int, Any]]]:
+    """Rows of every variant (and of ``rival(scenario)``, e.g. pyastar2d) on ``scenarios``.
+
+    Round robin: for each scenario and repeat every planner runs once in turn, so all of them see
+    the same machine load; each keeps its fastest of ``repeat`` runs. Also returns, per method run
+    with default options, its successful results by scenario index (for the smoothing rows).
+    """
+    fns = [get_planner(method) for _, method, _ in variants]
+    n = len(scenarios)
+    best = [[float("inf")] * n for _ in variants]
+    out: list[list[Any]] = [[None] * n for _ in variants]
+    rival_best = [float("inf")] * n
+    rival_out: list[Any] = [None] * n
     for i, sc in enumerate(scenarios):
-        best = best_rival = float("inf")
         for _ in range(repeat):
-            r, dt = timed(lambda sc=sc: fn(grid, sc.start, sc.goal, **options), 1)
-            best = min(best, dt)
+            for k, (_, _, options) in enumerate(variants):
+                out[k][i], dt = timed(lambda k=k, sc=sc, options=options:
+                                      fns[k](grid, sc.start, sc.goal, **options), 1)
+                best[k][i] = min(best[k][i], dt)
             if rival is not None:
-                out, dt = timed(lambda sc=sc: rival(sc), 1)
-                best_rival = min(best_rival, dt)
-        if rival is not None:
-            rival_out.append((out, best_rival))
-        times.append(best)
-        expanded.append(r.expanded)
-        if r.success:
+                rival_out[i], dt = timed(lambda sc=sc: rival(sc), 1)
+                rival_best[i] = min(rival_best[i], dt)
+    rows = []
+    results: dict[str, dict[int, Any]] = {}
+    for k, (label, method, options) in enumerate(variants):
+        ratios, turns = [], []
+        invalid = 0
+        solved = {}
+        for i, (sc, r) in enumerate(zip(scenarios, out[k], strict=True)):
+            if not r.success:
+                continue
             if not validate_path(grid.blocked, r.path, sc.start, sc.goal)[0]:
                 invalid += 1
             ratios.append(r.length / sc.optimal_length if sc.optimal_length > 0 else 1.0)
             turns.append(r.turns)
-            results[i] = r
-    row = summarise(label, method, times, expanded, ratios, turns, len(scenarios),
-                    {"options": options, "invalid_paths": invalid})
-    return row, results, rival_out
+            solved[i] = r
+        rows.append(summarise(label, method, best[k], [r.expanded for r in out[k]], ratios, turns, n,
+                              {"options": options, "invalid_paths": invalid}))
+        if not options:
+            results[method] = solved
+        if rival is not None and method == "astar" and not options:
+            rows.append(pyastar_row(grid, scenarios, list(zip(rival_out, rival_best, strict=True))))
+    return rows, results
 
 
 def pyastar_rival(grid: GridMap):
@@ -161,7 +174,7 @@ def pyastar_rival(grid: GridMap):
 
 
 def pyastar_row(grid: GridMap, scenarios: list, outputs: list) -> dict[str, Any]:
-    """The pyastar2d row from the paths and times of :func:`bench_planner`'s rival."""
+    """The pyastar2d row from its ``(path, time)`` per scenario."""
     times, ratios, turns = [], [], []
     cuts = 0
     for sc, (path, dt) in zip(scenarios, outputs, strict=True):
@@ -258,16 +271,7 @@ def run(per_map: int, optimality_per_map: int | None, repeat: int) -> dict[str, 
         scenarios = load_scenarios(scen_path)
         chosen = longest(scenarios, per_map)
         t0 = time.perf_counter()
-        rows, results = [], {}
-        rival = pyastar_rival(grid)
-        for label, method, options in variants:
-            duel = rival if (method == "astar" and not options) else None
-            row, res, rival_out = bench_planner(grid, chosen, label, method, options, repeat, duel)
-            rows.append(row)
-            if not options:
-                results[method] = res
-            if duel is not None:
-                rows.append(pyastar_row(grid, chosen, rival_out))
+        rows, results = bench_map(grid, chosen, variants, repeat, pyastar_rival(grid))
         check = scenarios if optimality_per_map is None else longest(scenarios, optimality_per_map)
         entry = {
             "family": family, "map": map_path.stem, "width": grid.width, "height": grid.height,
@@ -321,15 +325,17 @@ def _fmt(x: Any, spec: str) -> str:
     return "–" if x is None else format(x, spec)
 
 
-def markdown(report: dict[str, Any]) -> str:
+def markdown(report: dict[str, Any], large_only: bool = False) -> str:
+    """The report's Markdown tables; ``large_only`` keeps the per-planner and smoothing tables to
+    the 256×256 and 512×512 maps (the README's version)."""
     lines = []
     m = report["meta"]
     lines.append(f"Measured {m['date_utc']} UTC, {m['cpu_count']} cores ({m['machine']}), "
                  f"numba {m['numba']}, pyastar2d {m['pyastar2d']}; "
                  f"{m['longest_per_map']} longest scenarios per map, min of {m['repeat']} runs per query.")
     lines.append("")
-    lines.append("**Exact A* vs pyastar2d** (median ms per query, the two timed alternately; pyastar2d "
-                 "cuts corners and prices diagonals at 1, an easier problem):")
+    lines.append("**Exact A* vs pyastar2d** (median ms per query, every planner timed in turn per "
+                 "query; pyastar2d cuts corners and prices diagonals at 1, an easier problem):")
     lines.append("")
     lines.append("| map | size | A* (ms) | pyastar2d (ms) | ratio | A* expanded "
                  "| pyastar2d corner-cut paths |")
@@ -347,7 +353,8 @@ def markdown(report: dict[str, Any]) -> str:
     lines.append("")
     lines.append("| map | planner | time (ms) | expanded | length ÷ optimal | turns | solved |")
     lines.append("|---|---|---:|---:|---:|---:|---:|")
-    for e in report["maps"]:
+    big = [e for e in report["maps"] if not large_only or max(e["width"], e["height"]) >= LARGE]
+    for e in big:
         for r in e["rows"]:
             lines.append(f"| {e['map']} | {r['label']} | {_fmt(r['median_time_ms'], '.2f')} | "
                          f"{_fmt(r['median_expanded'], '.0f')} | {_fmt(r['median_length_ratio'], '.4f')} | "
@@ -367,7 +374,7 @@ def markdown(report: dict[str, Any]) -> str:
         lines.append("")
         lines.append("| map | path | median | max | within 2 % | smoothing (ms) |")
         lines.append("|---|---|---:|---:|---:|---:|")
-        for e in report["maps"]:
+        for e in big:
             for s in e["smoothing"]:
                 lines.append(f"| {e['map']} | {s['label']} | {s['median_length_vs_theta']:.4f} | "
                              f"{s['max_length_vs_theta']:.4f} | {100 * s['within_2pct']:.0f} % | "
@@ -382,7 +389,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--per-map", type=int, default=None, help="longest scenarios per map (default 50)")
     ap.add_argument("--repeat", type=int, default=None, help="runs per query, minimum kept (default 3)")
     ap.add_argument("--output", type=Path, default=RESULTS, help=f"JSON output (default {RESULTS})")
+    ap.add_argument("--render", type=Path, metavar="JSON",
+                    help="print the tables of an earlier run's JSON instead of running")
+    ap.add_argument("--large-only", action="store_true",
+                    help="per-planner tables for the 256x256 and 512x512 maps only (the README's)")
     args = ap.parse_args(argv)
+    if args.render is not None:
+        print(markdown(json.loads(args.render.read_text()), args.large_only))
+        return 0
     per_map = args.per_map or (10 if args.quick else 50)
     repeat = args.repeat or (1 if args.quick else 3)
     if per_map < 1 or repeat < 1:
@@ -390,7 +404,7 @@ def main(argv: list[str] | None = None) -> int:
     report = run(per_map, 50 if args.quick else None, repeat)
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps(report, indent=1))
-    print(markdown(report))
+    print(markdown(report, args.large_only))
     print(f"\nwrote {args.output}", file=sys.stderr)
     return 0
 

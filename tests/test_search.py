@@ -249,3 +249,20 @@ def test_floyd_and_theta_shorten_astar_validly():
         assert f.info["astar_length"] == pytest.approx(a.length)
         shorter += t.length < a.length - 1e-6
     assert shorter > 10
+
+
+def test_threads_sharing_a_grid_get_their_own_answers():
+    """Queries on one grid from several threads queue on the workspace lock."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    rng = np.random.default_rng(13)
+    grid = random_grid(rng, 64, 64, 0.25)
+    free = np.argwhere(~grid.blocked)[:, ::-1]
+    pairs = [(tuple(free[i]), tuple(free[j])) for i, j in rng.integers(0, len(free), (24, 2))]
+    methods = ["astar", "bidirectional_astar", "theta_star"]
+    serial = [plan(grid, s, g, method=m) for s, g in pairs for m in methods]
+    with ThreadPoolExecutor(4) as pool:
+        threaded = list(pool.map(lambda job: plan(grid, *job[0], method=job[1]),
+                                 [((s, g), m) for s, g in pairs for m in methods]))
+    for a, b in zip(serial, threaded, strict=True):
+        assert np.array_equal(a.path, b.path) and a.expanded == b.expanded

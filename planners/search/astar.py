@@ -194,19 +194,20 @@ def run_astar(ws: Workspace, side: SearchSide, start: tuple[int, int], goal: tup
               moves: np.ndarray, hkind: int, weight: float) -> tuple[np.ndarray, float, int, int]:
     """One A* query on a workspace: ``(path cells or empty, cost, expanded, generated)``."""
     s, t = ws.index(start), ws.index(goal)
-    gen = side.next_gen()
-    keys, nodes = side.heap(len(moves))
-    if moves is MOVES_8:
-        found, expanded, generated = astar8_kernel(
-            ws.free, ws.wp, s, t, hkind, weight, side.g, side.parent, side.stamp, gen, keys, nodes)
-    else:
-        mt = ws.moves(moves)
-        found, expanded, generated = astar_kernel(
-            ws.free, ws.wp, mt.off, mt.dx, mt.dy, mt.cost, mt.ptr, mt.check, s, t, hkind, weight,
-            side.g, side.parent, side.stamp, gen, keys, nodes)
-    if not found:
-        return np.empty((0, 2), np.int64), float("inf"), expanded, generated
-    return trace_path(side.parent, t, ws.wp, PAD), float(side.g[t]), expanded, generated
+    with ws.lock:
+        gen = side.next_gen()
+        keys, nodes = side.heap(len(moves))
+        if moves is MOVES_8:
+            found, expanded, generated = astar8_kernel(
+                ws.free, ws.wp, s, t, hkind, weight, side.g, side.parent, side.stamp, gen, keys, nodes)
+        else:
+            mt = ws.moves(moves)
+            found, expanded, generated = astar_kernel(
+                ws.free, ws.wp, mt.off, mt.dx, mt.dy, mt.cost, mt.ptr, mt.check, s, t, hkind, weight,
+                side.g, side.parent, side.stamp, gen, keys, nodes)
+        if not found:
+            return np.empty((0, 2), np.int64), float("inf"), expanded, generated
+        return trace_path(side.parent, t, ws.wp, PAD), float(side.g[t]), expanded, generated
 
 
 def no_path_reason(start: tuple[int, int], goal: tuple[int, int]) -> str:

@@ -154,20 +154,21 @@ def bidirectional_astar(grid: GridMap, start: tuple[int, int], goal: tuple[int, 
     mt = ws.moves(MOVES_8)
     s, t = ws.index(start), ws.index(goal)
     t0 = time.perf_counter()
-    gen_f, gen_b = fwd.next_gen(), bwd.next_gen()
-    keys_f, nodes_f = fwd.heap(len(MOVES_8))
-    keys_b, nodes_b = bwd.heap(len(MOVES_8))
-    mu, meet, exp_f, exp_b, generated = bidirectional_kernel(
-        ws.free, ws.wp, mt.off, mt.dx, mt.dy, mt.cost, mt.ptr, mt.check, s, t,
-        BA_HEURISTICS[heuristic],
-        fwd.g, fwd.parent, fwd.stamp, gen_f, keys_f, nodes_f,
-        bwd.g, bwd.parent, bwd.stamp, gen_b, keys_b, nodes_b)
-    if meet < 0:
-        dt = time.perf_counter() - t0
-        return PlanResult.failure(no_path_reason(start, goal), method="bidirectional_astar",
-                                  expanded=exp_f + exp_b, generated=generated, time_s=dt)
-    head = trace_path(fwd.parent, meet, ws.wp, PAD)          # start .. meet
-    tail = trace_path(bwd.parent, meet, ws.wp, PAD)[::-1]    # meet .. goal
+    with ws.lock:
+        gen_f, gen_b = fwd.next_gen(), bwd.next_gen()
+        keys_f, nodes_f = fwd.heap(len(MOVES_8))
+        keys_b, nodes_b = bwd.heap(len(MOVES_8))
+        mu, meet, exp_f, exp_b, generated = bidirectional_kernel(
+            ws.free, ws.wp, mt.off, mt.dx, mt.dy, mt.cost, mt.ptr, mt.check, s, t,
+            BA_HEURISTICS[heuristic],
+            fwd.g, fwd.parent, fwd.stamp, gen_f, keys_f, nodes_f,
+            bwd.g, bwd.parent, bwd.stamp, gen_b, keys_b, nodes_b)
+        if meet < 0:
+            dt = time.perf_counter() - t0
+            return PlanResult.failure(no_path_reason(start, goal), method="bidirectional_astar",
+                                      expanded=exp_f + exp_b, generated=generated, time_s=dt)
+        head = trace_path(fwd.parent, meet, ws.wp, PAD)          # start .. meet
+        tail = trace_path(bwd.parent, meet, ws.wp, PAD)[::-1]    # meet .. goal
     path = np.concatenate([head, tail[1:]])
     dt = time.perf_counter() - t0
     meet_cell = (int(meet % ws.wp - PAD), int(meet // ws.wp - PAD))

@@ -83,13 +83,16 @@ def theta_star(grid: GridMap, start: tuple[int, int], goal: tuple[int, int]) -> 
     mt = ws.moves(MOVES_8)
     s, t = ws.index(start), ws.index(goal)
     t0 = time.perf_counter()
-    keys, nodes = side.heap(len(MOVES_8))
-    found, expanded, generated = theta_star_kernel(
-        grid.blocked, ws.free, ws.wp, mt.off, mt.cost, mt.ptr, mt.check, s, t,
-        side.g, side.parent, side.stamp, side.next_gen(), keys, nodes)
-    if not found:
-        return PlanResult.failure(no_path_reason(start, goal), method="theta_star", expanded=expanded,
-                                  generated=generated, time_s=time.perf_counter() - t0)
-    path = trace_path(side.parent, t, ws.wp, PAD)
+    with ws.lock:
+        keys, nodes = side.heap(len(MOVES_8))
+        found, expanded, generated = theta_star_kernel(
+            grid.blocked, ws.free, ws.wp, mt.off, mt.cost, mt.ptr, mt.check, s, t,
+            side.g, side.parent, side.stamp, side.next_gen(), keys, nodes)
+        if not found:
+            return PlanResult.failure(no_path_reason(start, goal), method="theta_star",
+                                      expanded=expanded, generated=generated,
+                                      time_s=time.perf_counter() - t0)
+        path = trace_path(side.parent, t, ws.wp, PAD)
+        cost = float(side.g[t])
     dt = time.perf_counter() - t0
-    return PlanResult(True, path, expanded, generated, dt, "ok", "theta_star", {"cost": float(side.g[t])})
+    return PlanResult(True, path, expanded, generated, dt, "ok", "theta_star", {"cost": cost})

@@ -10,7 +10,8 @@ object) and holds
   4-ary heap of ``_heap.py``),
   one per search direction. They are never cleared: each query takes a fresh *generation*
   ``gen`` and a node's entries are valid only if ``stamp[v] >= gen`` (``stamp == gen``: open,
-  ``stamp == gen + 1``: closed). So a query touches only the nodes it reaches.
+  ``stamp == gen + 1``: closed). So a query touches only the nodes it reaches. A query holds
+  the workspace's ``lock`` while it uses the buffers, so threads sharing a grid queue up.
 
 :class:`MoveTable` turns a move set (``neighbourhoods.MOVES_8`` / ``MOVES_24``) into flat offsets
 with, per move, the offsets of every cell its centre-to-centre segment touches (the supercover
@@ -20,6 +21,7 @@ array reads per move.
 
 from __future__ import annotations
 
+import threading
 import weakref
 from dataclasses import dataclass
 
@@ -123,6 +125,8 @@ class Workspace:
         self.free = free.ravel()
         self._sides: list[SearchSide] = []
         self._tables: dict[bytes, MoveTable] = {}
+        #: held by a query from its generation stamp to its path read-out (buffers are shared)
+        self.lock = threading.Lock()
 
     def side(self, i: int) -> SearchSide:
         """Buffers of search direction ``i`` (0 forward, 1 backward, ...), made on first use."""
