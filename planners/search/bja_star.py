@@ -55,13 +55,15 @@ DEFAULT_EPSILON = 2.0
 DEFAULT_D_CAP = 6.0
 #: Base heuristic H of the fast mode (the admissible one is always used by the exact mode).
 DEFAULT_HEURISTIC = "nbh"
+#: Weight w of the base heuristic in the fast mode (the paper's "adaptive weights"; 1 = plain A*).
+DEFAULT_WEIGHT = 1.0
 
 H_NBH, H_OCTILE, H_EUCLIDEAN, H_MANHATTAN = 0, 1, 2, 3
 #: ``nbh``: the exact free-space cost of the neighbourhood in use (octile for 8, the 24-neighbourhood
 #: norm for 24): admissible and consistent. ``manhattan`` is the paper's Eq. 2, ``euclidean`` Eq. 3.
 HEURISTICS = {"nbh": H_NBH, "octile": H_OCTILE, "euclidean": H_EUCLIDEAN, "manhattan": H_MANHATTAN}
 MODES = ("fast", "exact")
-OPTIONS = ("jump_points", "bidirectional", "neighbourhood", "mode", "heuristic", "beta", "epsilon",
+OPTIONS = ("jump_points", "bidirectional", "neighbourhood", "mode", "heuristic", "weight", "beta", "epsilon",
            "d_cap", "jump_threshold", "meeting_step")
 
 _SQRT2 = float(np.sqrt(2.0))
@@ -155,15 +157,17 @@ def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float, by:
 
 
 @njit(cache=True)
-def _piecewise_h(x: float, y: float, wp: np.ndarray, prog: np.ndarray, rem: np.ndarray,
-                 sx: float, sy: float, lx: float, ly: float, inv_l2: float, backward: bool,
-                 kind: int, beta: float, eps: float, dcap: float) -> float:
-    """H_i(n) = H(n) + C_i(n) (Eq. 6) for one side.
+def _piecewise_h(x: float, y: float, wp: np.ndarray, prog: np.ndarray, rem: np.ndarray, backward: bool,
+                 iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray,
+                 sx: float, sy: float, lx: float, ly: float, inv_l2: float,
+                 kind: int, weight: float, beta: float, dspan: float) -> float:
+    """H_i(n) = H(n) + C_i(n) (Eq. 6) for one side of the search.
 
-    ``wp`` are the side's way-points (its root, the jump points ahead, its target), ``prog`` their
-    progress along S→G seen from that side, ``rem[i]`` the H-cost from way-point i to the target
-    along the way-points. The node's interval is the one its projection on S→G falls in (Eq. 4's
-    foot point); H leads through the interval's far way-point, C_i is the penalty term (Eq. 5).
+    ``t`` is the foot point of n on S→G (Eq. 4's projection; 0 at S, 1 at G). ``H`` is the base
+    heuristic to the side's target through the meeting node: ``wp`` = (root, M, target) with
+    ``prog`` their progress seen from the side and ``rem`` the H-cost from each to the target.
+    The piecewise intervals ``iv`` = (S, J1, …, Jk, G) with progress ``ivt`` each have their own
+    safety band ``iveps``; C_i is the penalty term (Eq. 5) on the distance to interval i's segment.
     """
     t = ((x - sx) * lx + (y - sy) * ly) * inv_l2
     p = 1.0 - t if backward else t
@@ -171,11 +175,16 @@ def _piecewise_h(x: float, y: float, wp: np.ndarray, prog: np.ndarray, rem: np.n
     i = 1
     while i < m - 1 and prog[i] <= p:
         i += 1
-    hval = _norm(kind, x - wp[i, 0], y - wp[i, 1]) + rem[i]
+    hval = weight * (_norm(kind, x - wp[i, 0], y - wp[i, 1]) + rem[i])
     if beta > 0.0:
-        d = _segment_distance(x, y, wp[i - 1, 0], wp[i - 1, 1], wp[i, 0], wp[i, 1])   # Eq. 4
+        k = iv.shape[0]
+        j = 1
+        while j < k - 1 and ivt[j] <= t:
+            j += 1
+        d = _segment_distance(x, y, iv[j - 1, 0], iv[j - 1, 1], iv[j, 0], iv[j, 1])       # Eq. 4
+        eps = iveps[j - 1]
         if d > eps:
-            hval += beta * (np.exp(min(d, dcap) - eps) - 1.0)                           # Eq. 5
+            hval += beta * (np.exp(min(d - eps, dspan)) - 1.0)                             # Eq. 5
     return hval
 
 
@@ -206,7 +215,8 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
             s: int, goal: int, bidirectional: bool, exact: bool, kind: int,
             wpf: np.ndarray, progf: np.ndarray, remf: np.ndarray,
             wpb: np.ndarray, progb: np.ndarray, remb: np.ndarray,
-            beta: float, eps: float, dcap: float,
+            iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray,
+            weight: float, beta: float, dspan: float,
             g_f: np.ndarray, g_b: np.ndarray, par_f: np.ndarray, par_b: np.ndarray,
             mark_f: np.ndarray, mark_b: np.ndarray, base: int,
             kf: np.ndarray, tf: np.ndarray, nf: np.ndarray,
@@ -229,7 +239,8 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
     g_f[s] = 0.0
     par_f[s] = s
     mark_f[s] = opened
-    hs = _piecewise_h(sx, sy, wpf, progf, remf, sx, sy, lx, ly, inv_l2, False, kind, beta, eps, dcap)
+    hs = _piecewise_h(sx, sy, wpf, progf, remf, False, iv, ivt, iveps, sx, sy, lx, ly, inv_l2,
+                      kind, weight, beta, dspan)
     size_f = heap_push(kf, tf, nf, 0, hs, hs, s)
     size_b = 0
     generated = 1
@@ -237,8 +248,8 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
         g_b[goal] = 0.0
         par_b[goal] = goal
         mark_b[goal] = opened
-        hg = _piecewise_h(float(goal % w), float(goal // w), wpb, progb, remb, sx, sy, lx, ly, inv_l2,
-                          True, kind, beta, eps, dcap)
+        hg = _piecewise_h(float(goal % w), float(goal // w), wpb, progb, remb, True,
+                          iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan)
         size_b = heap_push(kb, tb, nb, 0, hg, hg, goal)
         generated += 1
     expanded = 0
@@ -309,8 +320,8 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
                         best = ng + g_b[v]
                         meet_u = v
                         meet_v = v
-                    hv = _piecewise_h(float(v % w), float(v // w), wpf, progf, remf, sx, sy, lx, ly,
-                                      inv_l2, False, kind, beta, eps, dcap)
+                    hv = _piecewise_h(float(v % w), float(v // w), wpf, progf, remf, False,
+                                      iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan)
                     if size_f >= kf.shape[0]:
                         kf, tf, nf = _grow(kf, tf, nf)
                     size_f = heap_push(kf, tf, nf, size_f, ng + hv, hv, v)
@@ -355,8 +366,8 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
                         best = g_f[v] + ng
                         meet_u = v
                         meet_v = v
-                    hv = _piecewise_h(float(vx), float(vy), wpb, progb, remb, sx, sy, lx, ly,
-                                      inv_l2, True, kind, beta, eps, dcap)
+                    hv = _piecewise_h(float(vx), float(vy), wpb, progb, remb, True,
+                                      iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan)
                     if size_b >= kb.shape[0]:
                         kb, tb, nb = _grow(kb, tb, nb)
                     size_b = heap_push(kb, tb, nb, size_b, ng + hv, hv, v)
@@ -421,15 +432,17 @@ def _workspace(n: int) -> _Workspace:
 
 
 # ----------------------------------------------------------------------------- way-points
-def _waypoints(root: tuple[int, int], target: tuple[int, int], jumps: list[tuple[int, int]],
-               progress: np.ndarray, kind: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Way-points root, jumps (ordered by progress), target; their progress; H-cost to the target."""
-    pts = [root] + [j for j in jumps if j != root and j != target] + [target]
-    wp = np.array(pts, np.float64)
-    prog = np.array([progress[0]] + [progress[1 + i] for i, j in enumerate(jumps)
-                                     if j != root and j != target] + [progress[-1]], np.float64)
-    rem = np.zeros(len(pts), np.float64)
-    for i in range(len(pts) - 2, -1, -1):
+def _waypoints(points: list[tuple[int, int]], progress: np.ndarray,
+               kind: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Way-points of one side (root first, target last; repeats dropped), their progress from that
+    side, and the H-cost from each way-point to the target along the way-points."""
+    keep = [0] + [i for i in range(1, len(points)) if points[i] != points[i - 1]]
+    if len(keep) == 1:
+        keep.append(0)
+    wp = np.array([points[i] for i in keep], np.float64)
+    prog = np.array([progress[i] for i in keep], np.float64)
+    rem = np.zeros(len(keep), np.float64)
+    for i in range(len(keep) - 2, -1, -1):
         rem[i] = rem[i + 1] + _norm(kind, wp[i, 0] - wp[i + 1, 0], wp[i, 1] - wp[i + 1, 1])
     return wp, prog, rem
 
@@ -443,13 +456,32 @@ def _progress(cells: list[tuple[int, int]], start: tuple[int, int], goal: tuple[
     return (np.asarray(cells, np.float64).reshape(-1, 2) - start) @ d / l2
 
 
+def _intervals(s: tuple[int, int], g: tuple[int, int], jumps: list[tuple[int, int]],
+               selection: JumpPointSelection | None, epsilon: float):
+    """The piecewise intervals (S, J1, …, Jk, G): end points, their progress t on S→G, and each
+    interval's safety band: ε widened by half the longest blocked run (d1) the line crosses inside
+    the interval, so the detour around an obstacle on the line is not penalised while the open
+    stretches keep the tight band ε."""
+    pts = [s] + [j for j in jumps if j != s and j != g] + [g]
+    iv = np.array(pts, np.float64)
+    ivt = _progress(pts, s, g)
+    iveps = np.full(len(pts) - 1, epsilon)
+    if selection is not None and selection.runs:
+        mids = [(np.add(a, b) / 2.0) for a, b in selection.flanks]
+        t_run = _progress([tuple(m) for m in mids], s, g)
+        for t, d1 in zip(t_run, selection.d1, strict=True):
+            i = int(np.clip(np.searchsorted(ivt, t, side="right") - 1, 0, len(iveps) - 1))
+            iveps[i] = max(iveps[i], epsilon + 0.5 * d1)
+    return iv, ivt, iveps
+
+
 # ----------------------------------------------------------------------------- public API
 def _check_options(name: str, options: dict[str, Any]) -> dict[str, Any]:
     unknown = sorted(set(options) - set(OPTIONS))
     if unknown:
         raise ValueError(f"{name}: unknown option(s) {unknown}; valid options are {list(OPTIONS)}")
     opt = {"jump_points": True, "bidirectional": True, "neighbourhood": 24, "mode": "fast",
-           "heuristic": None, "beta": DEFAULT_BETA, "epsilon": DEFAULT_EPSILON, "d_cap": DEFAULT_D_CAP,
+           "heuristic": None, "weight": DEFAULT_WEIGHT, "beta": DEFAULT_BETA, "epsilon": DEFAULT_EPSILON, "d_cap": DEFAULT_D_CAP,
            "jump_threshold": 3, "meeting_step": 10}
     opt.update(options)
     for key in ("jump_points", "bidirectional"):
@@ -466,7 +498,9 @@ def _check_options(name: str, options: dict[str, Any]) -> dict[str, Any]:
     if opt["mode"] == "exact" and opt["heuristic"] not in admissible:
         raise ValueError(f"{name}: mode='exact' needs an admissible heuristic "
                          f"({sorted(h for h in admissible if h)}), got heuristic={opt['heuristic']!r}")
-    for key in ("beta", "epsilon", "d_cap"):
+    if opt["mode"] == "exact" and opt["weight"] != 1.0 and "weight" in options:
+        raise ValueError(f"{name}: mode='exact' needs weight=1 (an inflated heuristic is not admissible)")
+    for key in ("weight", "beta", "epsilon", "d_cap"):
         val = opt[key]
         if isinstance(val, bool) or not isinstance(val, (int, float, np.floating, np.integer)) \
                 or not np.isfinite(val) or val < 0:
@@ -534,6 +568,7 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     if hname == "nbh" and nbh == 8:
         kind = H_OCTILE
     beta = 0.0 if exact else float(opt["beta"])
+    weight = 1.0 if exact else float(opt["weight"])
     blocked = grid.blocked
     # §2.1.2 jump points and §2.1.3 meeting node (computed in both modes so they can be plotted)
     selection: JumpPointSelection | None = None
@@ -553,25 +588,17 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     if s == g:
         info.update(cost=0.0, intervals={"forward": np.array([s], np.int64)}, meet=(s, s))
         return PlanResult(True, np.array([s], np.int64), 1, 1, time.perf_counter() - t0, "ok", name, info)
-    # §2.1.4 the piecewise intervals: way-points of each side's heuristic
-    if exact:
-        fwd_target, bwd_target, fwd_jumps, bwd_jumps = g, s, [], []
-    elif bidirectional:
-        m = meeting.cell
-        t_m = float(_progress([m], s, g)[0])
-        t_j = _progress(jumps, s, g) if jumps else np.zeros(0)
-        fwd_jumps = [j for j, t in zip(jumps, t_j, strict=True) if t < t_m]
-        bwd_jumps = [j for j, t in zip(jumps, t_j, strict=True) if t > t_m][::-1]
-        fwd_target = bwd_target = m
-    else:
-        fwd_target, bwd_target, fwd_jumps, bwd_jumps = g, s, jumps, []
-    fpts = [s] + fwd_jumps + [fwd_target]
-    bpts = [g] + bwd_jumps + [bwd_target]
-    wpf, progf, remf = _waypoints(s, fwd_target, fwd_jumps, _progress(fpts, s, g), kind)
-    wpb, progb, remb = _waypoints(g, bwd_target, bwd_jumps, 1.0 - _progress(bpts, s, g), kind)
-    info["intervals"] = {"forward": wpf.astype(np.int64)}
+    # §2.1.4 the base heuristic H leads each side to its target through the meeting node
+    fpts = [s, meeting.cell, g] if bidirectional and not exact else [s, g]
+    bpts = fpts[::-1]
+    wpf, progf, remf = _waypoints(fpts, _progress(fpts, s, g), kind)
+    wpb, progb, remb = _waypoints(bpts, 1.0 - _progress(bpts, s, g), kind)
+    # ... and the piecewise intervals (S, J1, ..., Jk, G) carry the penalty term, each with its band
+    iv, ivt, iveps = _intervals(s, g, jumps, selection, float(opt["epsilon"]))
+    info["intervals"] = {"points": iv.astype(np.int64), "epsilon": iveps,
+                         "heuristic_forward": wpf.astype(np.int64)}
     if bidirectional:
-        info["intervals"]["backward"] = wpb.astype(np.int64)
+        info["intervals"]["heuristic_backward"] = wpb.astype(np.int64)
     # §2.1.1 move legality (cached per grid)
     mask = _masks_for(grid, nbh)
     moves = MOVES_24
@@ -580,8 +607,8 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     base = ws.next_base()
     out = _search(mask, grid.height, grid.width, moves, costs, nbh,
                   s[1] * grid.width + s[0], g[1] * grid.width + g[0], bidirectional, exact, kind,
-                  wpf, progf, remf, wpb, progb, remb,
-                  beta, float(opt["epsilon"]), float(opt["d_cap"]),
+                  wpf, progf, remf, wpb, progb, remb, iv, ivt, iveps,
+                  weight, beta, float(opt["d_cap"]) - float(opt["epsilon"]),
                   ws.g_f, ws.g_b, ws.par_f, ws.par_b, ws.mark_f, ws.mark_b, base,
                   *ws.heap_f, *ws.heap_b)
     path, cost, expanded, generated, meet_u, meet_v = out[:6]
