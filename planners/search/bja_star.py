@@ -57,6 +57,10 @@ DEFAULT_D_CAP = 6.0
 DEFAULT_HEURISTIC = "nbh"
 #: Weight w of the base heuristic in the fast mode (the paper's "adaptive weights"; 1 = plain A*).
 DEFAULT_WEIGHT = 1.0
+#: How the two searches take turns: "strict" (one expansion each) or "cardinality" (the side with
+#: the smaller open list expands next, Pohl 1971).
+DEFAULT_ALTERNATION = "strict"
+ALTERNATIONS = ("strict", "cardinality")
 
 H_NBH, H_OCTILE, H_EUCLIDEAN, H_MANHATTAN = 0, 1, 2, 3
 #: ``nbh``: the exact free-space cost of the neighbourhood in use (octile for 8, the 24-neighbourhood
@@ -64,7 +68,7 @@ H_NBH, H_OCTILE, H_EUCLIDEAN, H_MANHATTAN = 0, 1, 2, 3
 HEURISTICS = {"nbh": H_NBH, "octile": H_OCTILE, "euclidean": H_EUCLIDEAN, "manhattan": H_MANHATTAN}
 MODES = ("fast", "exact")
 OPTIONS = ("jump_points", "bidirectional", "neighbourhood", "mode", "heuristic", "weight", "beta", "epsilon",
-           "d_cap", "jump_threshold", "meeting_step")
+           "d_cap", "jump_threshold", "meeting_step", "alternation")
 
 _SQRT2 = float(np.sqrt(2.0))
 _SQRT5 = float(np.sqrt(5.0))
@@ -216,7 +220,7 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
             wpf: np.ndarray, progf: np.ndarray, remf: np.ndarray,
             wpb: np.ndarray, progb: np.ndarray, remb: np.ndarray,
             iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray,
-            weight: float, beta: float, dspan: float,
+            weight: float, beta: float, dspan: float, cardinality: bool,
             g_f: np.ndarray, g_b: np.ndarray, par_f: np.ndarray, par_b: np.ndarray,
             mark_f: np.ndarray, mark_b: np.ndarray, base: int,
             kf: np.ndarray, tf: np.ndarray, nf: np.ndarray,
@@ -260,7 +264,12 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
     top_b = 0.0
     side = 0
     while True:
-        forward = side == 0 or not bidirectional
+        if not bidirectional:
+            forward = True
+        elif cardinality:
+            forward = size_f <= size_b     # Pohl's cardinality rule: grow the smaller frontier
+        else:
+            forward = side == 0            # strict alternation
         if forward:
             if size_f == 0:
                 break
@@ -481,8 +490,10 @@ def _check_options(name: str, options: dict[str, Any]) -> dict[str, Any]:
     if unknown:
         raise ValueError(f"{name}: unknown option(s) {unknown}; valid options are {list(OPTIONS)}")
     opt = {"jump_points": True, "bidirectional": True, "neighbourhood": 24, "mode": "fast",
-           "heuristic": None, "weight": DEFAULT_WEIGHT, "beta": DEFAULT_BETA, "epsilon": DEFAULT_EPSILON, "d_cap": DEFAULT_D_CAP,
-           "jump_threshold": 3, "meeting_step": 10}
+           "heuristic": None, "weight": DEFAULT_WEIGHT, "beta": DEFAULT_BETA, "epsilon": DEFAULT_EPSILON,
+           "d_cap": DEFAULT_D_CAP,
+           "jump_threshold": 3, "meeting_step": 10,
+           "alternation": DEFAULT_ALTERNATION}
     opt.update(options)
     for key in ("jump_points", "bidirectional"):
         if not isinstance(opt[key], (bool, np.bool_)):
@@ -491,6 +502,9 @@ def _check_options(name: str, options: dict[str, Any]) -> dict[str, Any]:
         raise ValueError(f"{name}: option neighbourhood must be 8 or 24, got {opt['neighbourhood']!r}")
     if opt["mode"] not in MODES:
         raise ValueError(f"{name}: option mode must be one of {MODES}, got {opt['mode']!r}")
+    if opt["alternation"] not in ALTERNATIONS:
+        raise ValueError(f"{name}: option alternation must be one of {ALTERNATIONS}, "
+                         f"got {opt['alternation']!r}")
     if opt["heuristic"] is not None and opt["heuristic"] not in HEURISTICS:
         raise ValueError(f"{name}: option heuristic must be one of {sorted(HEURISTICS)}, "
                          f"got {opt['heuristic']!r}")
@@ -609,6 +623,7 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
                   s[1] * grid.width + s[0], g[1] * grid.width + g[0], bidirectional, exact, kind,
                   wpf, progf, remf, wpb, progb, remb, iv, ivt, iveps,
                   weight, beta, float(opt["d_cap"]) - float(opt["epsilon"]),
+                  opt["alternation"] == "cardinality",
                   ws.g_f, ws.g_b, ws.par_f, ws.par_b, ws.mark_f, ws.mark_b, base,
                   *ws.heap_f, *ws.heap_b)
     path, cost, expanded, generated, meet_u, meet_v = out[:6]

@@ -93,7 +93,8 @@ def find_meeting_node(blocked: np.ndarray, start: tuple[int, int], goal: tuple[i
         cand = _free_within(blocked, mx, my, hi)
         radius = hi
     # the smallest Manhattan "substitution value" |S−L|₁ + |L−G|₁ (Eq. 2), then nearest the midpoint
-    subst = np.abs(cand[:, 0] - sx) + np.abs(cand[:, 1] - sy) + np.abs(cand[:, 0] - gx) + np.abs(cand[:, 1] - gy)
+    subst = (np.abs(cand[:, 0] - sx) + np.abs(cand[:, 1] - sy)
+             + np.abs(cand[:, 0] - gx) + np.abs(cand[:, 1] - gy))
     near = np.hypot(cand[:, 0] - mx, cand[:, 1] - my)
     k = int(np.lexsort((cand[:, 0], cand[:, 1], near, subst))[0])
     return MeetingNode((int(cand[k, 0]), int(cand[k, 1])), (mx, my), float(radius), radii, cand)

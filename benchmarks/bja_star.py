@@ -1,0 +1,118 @@
+"""BJA* against our A* and the compiled C++ A* (``pyastar2d``) on the Moving AI maps.
+
+For each map the ``--count`` longest scenarios are planned by every configuration; the median time,
+nodes expanded, length ÷ the Moving AI (octile) optimum and turns go to
+``benchmarks/results/bja_star.json`` and a markdown table is printed. ``pyastar2d`` (optional
+``bench`` extra) cuts corners and prices a diagonal like a straight step, so it solves an easier
+problem; it is timed only.
+
+    python benchmarks/bja_star.py --count 50
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from planners import GridMap, load_scenarios, plan  # noqa: E402
+
+MAPS = ["street/Boston_0_256", "dao/arena", "dao/den312d", "room/64room_005", "maze/maze512-32-9",
+        "random/random512-40-5"]
+CONFIGS = {
+    "astar": ("astar", {}),
+    "bja_star": ("bja_star", {}),
+    "bja_star_1": ("bja_star_1", {}),
+    "bja_star_2": ("bja_star_2", {}),
+    "bja_star_exact": ("bja_star", {"mode": "exact"}),
+}
+
+
+def longest(scen_path: Path, count: int):
+    scen = load_scenarios(scen_path)
+    scen = sorted(scen, key=lambda s: (-s.optimal_length, s.line))
+    return scen[:count]
+
+
+def run_map(name: str, count: int, configs: dict, extra: dict) -> dict:
+    grid = GridMap.from_movingai(ROOT / "data" / "movingai" / f"{name}.map")
+    scen = longest(ROOT / "data" / "movingai" / f"{name}.map.scen", count)
+    out: dict = {"map": name, "size": f"{grid.width}x{grid.height}", "scenarios": len(scen)}
+    t0 = time.perf_counter()
+    plan(grid, scen[0].start, scen[0].goal, method="bja_star")   # compile + legality masks
+    out["first_call_s"] = time.perf_counter() - t0
+    for label, (method, opts) in configs.items():
+        times, nodes, ratio, turns, fails = [], [], [], [], 0
+        for sc in scen:
+            r = plan(grid, sc.start, sc.goal, method=method, **opts, **extra.get(method, {}))
+            if not r.success:
+                fails += 1
+                continue
+            times.append(r.time_s)
+            nodes.append(r.expanded)
+            ratio.append(r.length / sc.optimal_length)
+            turns.append(r.turns)
+        out[label] = {"median_ms": 1e3 * float(np.median(times)), "median_expanded": float(np.median(nodes)),
+                      "median_length_ratio": float(np.median(ratio)),
+                      "max_length_ratio": float(np.max(ratio)),
+                      "median_turns": float(np.median(turns)), "failures": fails}
+    try:
+        import pyastar2d
+    except ImportError:
+        return out
+    weights = np.where(grid.blocked, np.inf, 1.0).astype(np.float32)
+    times = []
+    for sc in scen:
+        t0 = time.perf_counter()
+        pyastar2d.astar_path(weights, (sc.start[1], sc.start[0]), (sc.goal[1], sc.goal[0]),
+                             allow_diagonal=True)
+        times.append(time.perf_counter() - t0)
+    out["pyastar2d"] = {"median_ms": 1e3 * float(np.median(times))}
+    return out
+
+
+def table(results: list[dict]) -> str:
+    labels = [k for k in CONFIGS]
+    lines = ["| map | planner | median ms | median expanded | length / optimum (median, max) | turns |",
+             "|---|---|---:|---:|---|---:|"]
+    for res in results:
+        for lab in labels:
+            r = res[lab]
+            lines.append(f"| {res['map']} | {lab} | {r['median_ms']:.2f} | {r['median_expanded']:.0f} | "
+                         f"{r['median_length_ratio']:.4f}, {r['max_length_ratio']:.4f} | "
+                         f"{r['median_turns']:.0f} |")
+        if "pyastar2d" in res:
+            lines.append(f"| {res['map']} | pyastar2d (C++) | {res['pyastar2d']['median_ms']:.2f} | | | |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--count", type=int, default=50, help="longest scenarios per map")
+    ap.add_argument("--maps", nargs="*", default=MAPS)
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "bja_star.json"))
+    ap.add_argument("--set", nargs="*", default=[], help="bja_star option overrides key=value")
+    args = ap.parse_args(argv)
+    extra: dict = {}
+    for kv in args.set:
+        k, _, v = kv.partition("=")
+        val = json.loads(v) if v not in ("fast", "exact", "nbh", "manhattan", "euclidean", "octile") else v
+        for m in ("bja_star", "bja_star_1", "bja_star_2"):
+            extra.setdefault(m, {})[k] = val
+    results = [run_map(m, args.count, CONFIGS, extra) for m in args.maps]
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    doc = {"count": args.count, "overrides": extra, "maps": results}
+    Path(args.out).write_text(json.dumps(doc, indent=1))
+    print(table(results))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

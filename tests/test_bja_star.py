@@ -1,0 +1,388 @@
+"""BJA* (paper §2.1): validity, completeness, the exact mode against an independent Dijkstra oracle,
+the jump-point selection (Fig. 3), the meeting node (Fig. 4), the switches and bad options."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from planners import GridMap, load_scenarios, map_for_scenario, plan, segment_is_free, validate_path
+from planners.search.bja_star import bja_star, bja_star_1, bja_star_2, move_masks
+from planners.search.jump_points import select_jump_points
+from planners.search.meeting_node import find_meeting_node
+from planners.search.neighbourhoods import MOVES_24
+
+VARIANTS = {"bja_star": bja_star, "bja_star_1": bja_star_1, "bja_star_2": bja_star_2}
+
+
+# ----------------------------------------------------------------------------- the oracle
+def _touches(x0: int, y0: int, x1: int, y1: int, cx: int, cy: int) -> bool:
+    """Does the segment between the centres of (x0, y0) and (x1, y1) touch the closed square of cell
+    (cx, cy)? Separating-axis test in doubled integer coordinates (exact, corners count)."""
+    ax, ay, bx, by = 2 * x0 + 1, 2 * y0 + 1, 2 * x1 + 1, 2 * y1 + 1
+    lo_x, hi_x, lo_y, hi_y = 2 * cx, 2 * cx + 2, 2 * cy, 2 * cy + 2
+    if max(ax, bx) < lo_x or min(ax, bx) > hi_x or max(ay, by) < lo_y or min(ay, by) > hi_y:
+        return False
+    side = [(bx - ax) * (py - ay) - (by - ay) * (px - ax)
+            for px in (lo_x, hi_x) for py in (lo_y, hi_y)]
+    return not (all(v > 0 for v in side) or all(v < 0 for v in side))
+
+
+def oracle_graph(blocked: np.ndarray, neighbourhood: int) -> csr_matrix:
+    """Directed move graph built from scratch: the 8 or 24 moves, each legal only if every cell its
+    segment touches is free; the outer 16 only from a cell whose 8 neighbours are all free."""
+    h, w = blocked.shape
+    rows, cols, vals = [], [], []
+
+    def free(x: int, y: int) -> bool:
+        return 0 <= x < w and 0 <= y < h and not blocked[y, x]
+
+    for y in range(h):
+        for x in range(w):
+            if not free(x, y):
+                continue
+            open_area = all(free(x + dx, y + dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1))
+            for dy in range(-2, 3):
+                for dx in range(-2, 3):
+                    outer = max(abs(dx), abs(dy)) == 2
+                    if (dx, dy) == (0, 0) or (outer and (neighbourhood == 8 or not open_area)):
+                        continue
+                    cells = [(cx, cy) for cx in range(min(x, x + dx), max(x, x + dx) + 1)
+                             for cy in range(min(y, y + dy), max(y, y + dy) + 1)
+                             if _touches(x, y, x + dx, y + dy, cx, cy)]
+                    if all(free(cx, cy) for cx, cy in cells):
+                        rows.append(y * w + x)
+                        cols.append((y + dy) * w + x + dx)
+                        vals.append(float(np.hypot(dx, dy)))
+    return csr_matrix((vals, (rows, cols)), shape=(h * w, h * w))
+
+
+def random_grid(rng: np.random.Generator, h: int, w: int, density: float) -> np.ndarray:
+    blocked = rng.random((h, w)) < density
+    # a few solid blocks so open areas and obstacles on the S→G line both occur
+    for _ in range(rng.integers(0, 3)):
+        y, x = rng.integers(0, h), rng.integers(0, w)
+        blocked[y:y + rng.integers(2, 6), x:x + rng.integers(2, 6)] = True
+    return blocked
+
+
+def two_free_cells(rng: np.random.Generator, blocked: np.ndarray):
+    free = np.argwhere(~blocked)
+    a, b = free[rng.choice(len(free), 2, replace=False)]
+    return (int(a[1]), int(a[0])), (int(b[1]), int(b[0]))
+
+
+@pytest.fixture(scope="module")
+def oracle_cases():
+    rng = np.random.default_rng(20251214)
+    cases = []
+    for i in range(40):
+        h, w = int(rng.integers(6, 22)), int(rng.integers(6, 22))
+        blocked = random_grid(rng, h, w, float(rng.uniform(0.0, 0.35)))
+        if (~blocked).sum() < 2:
+            continue
+        s, g = two_free_cells(rng, blocked)
+        nbh = 24 if i % 3 else 8
+        dist = dijkstra(oracle_graph(blocked, nbh), indices=s[1] * w + s[0])[g[1] * w + g[0]]
+        cases.append((blocked, s, g, nbh, float(dist)))
+    return cases
+
+
+# ----------------------------------------------------------------------------- exact = oracle
+@pytest.mark.parametrize("bidirectional", [True, False])
+@pytest.mark.parametrize("jump_points", [True, False])
+def test_exact_mode_equals_independent_dijkstra_oracle(oracle_cases, bidirectional, jump_points):
+    reachable = 0
+    for blocked, s, g, nbh, dist in oracle_cases:
+        r = bja_star(GridMap.from_array(blocked), s, g, mode="exact", neighbourhood=nbh,
+                     bidirectional=bidirectional, jump_points=jump_points)
+        if np.isinf(dist):
+            assert not r.success and "not reachable" in r.reason
+            continue
+        reachable += 1
+        assert r.success, (s, g, nbh)
+        assert validate_path(blocked, r.path, s, g) == (True, "ok")
+        assert r.length == pytest.approx(dist, abs=1e-9), (s, g, nbh)
+        assert r.info["cost"] == pytest.approx(dist, abs=1e-9)
+    assert reachable >= 20
+
+
+def test_beta_zero_exact_equals_oracle_and_beta_is_ignored_by_the_proof(oracle_cases):
+    for blocked, s, g, nbh, dist in oracle_cases[:15]:
+        grid = GridMap.from_array(blocked)
+        r0 = bja_star(grid, s, g, mode="exact", beta=0.0, neighbourhood=nbh)
+        r5 = bja_star(grid, s, g, mode="exact", beta=5.0, neighbourhood=nbh)
+        assert r0.success == r5.success == np.isfinite(dist)
+        if r0.success:
+            assert r0.length == pytest.approx(dist, abs=1e-9)
+            assert r5.length == pytest.approx(dist, abs=1e-9)
+
+
+@pytest.mark.parametrize("name", sorted(VARIANTS))
+def test_fast_mode_complete_valid_and_never_below_the_optimum(oracle_cases, name):
+    for blocked, s, g, nbh, dist in oracle_cases:
+        r = VARIANTS[name](GridMap.from_array(blocked), s, g, neighbourhood=nbh)
+        assert r.success == np.isfinite(dist), (name, s, g)
+        if r.success:
+            assert validate_path(blocked, r.path, s, g) == (True, "ok")
+            assert r.length >= dist - 1e-9
+            assert r.expanded > 0 and r.generated >= r.expanded
+
+
+def test_move_masks_follow_the_validity_and_open_area_rules():
+    rng = np.random.default_rng(3)
+    blocked = random_grid(rng, 14, 17, 0.25)
+    mask = move_masks(blocked, 24)
+    h, w = blocked.shape
+    for y in range(h):
+        for x in range(w):
+            open_area = all(0 <= x + dx < w and 0 <= y + dy < h and not blocked[y + dy, x + dx]
+                            for dx in (-1, 0, 1) for dy in (-1, 0, 1))
+            for k, (dx, dy) in enumerate(MOVES_24.tolist()):
+                legal = (not blocked[y, x] and segment_is_free(blocked, x, y, x + dx, y + dy)
+                         and (k < 8 or open_area))
+                assert bool((int(mask[y * w + x]) >> k) & 1) == legal, (x, y, dx, dy)
+    assert not (move_masks(blocked, 8) >> 8).any()
+
+
+# ----------------------------------------------------------------------------- Moving AI
+def _sample(movingai_dir, per_map: int, seed: int):
+    rng = np.random.default_rng(seed)
+    for scen_path in sorted(movingai_dir.glob("*/*.scen")):
+        grid = GridMap.from_movingai(map_for_scenario(scen_path))
+        scen = load_scenarios(scen_path)
+        for i in rng.choice(len(scen), min(per_map, len(scen)), replace=False):
+            yield grid, scen[int(i)]
+
+
+def test_complete_and_valid_on_sampled_movingai_scenarios(movingai_dir):
+    count = 0
+    for grid, sc in _sample(movingai_dir, 4, seed=7):
+        exact = bja_star(grid, sc.start, sc.goal, mode="exact")
+        assert exact.success and exact.length <= sc.optimal_length + 1e-3, sc
+        for name, fn in VARIANTS.items():
+            r = fn(grid, sc.start, sc.goal)
+            assert r.success, (name, sc)
+            assert validate_path(grid.blocked, r.path, sc.start, sc.goal) == (True, "ok")
+            assert r.length >= exact.length - 1e-9
+        count += 1
+    assert count >= 40
+
+
+def test_exact_8_neighbourhood_reproduces_movingai_optimal_lengths(movingai_dir):
+    for grid, sc in _sample(movingai_dir, 2, seed=11):
+        if grid.width * grid.height > 70_000:
+            continue        # keep the test short: the small maps suffice here
+        r = bja_star(grid, sc.start, sc.goal, mode="exact", neighbourhood=8)
+        assert r.success and r.length == pytest.approx(sc.optimal_length, abs=1e-3), sc
+
+
+def test_no_path_fails_promptly_on_512x512():
+    blocked = np.zeros((512, 512), bool)
+    blocked[300:305, 300:305] = True
+    blocked[302, 302] = False                        # the goal, walled in
+    grid = GridMap.from_array(blocked)
+    for fn in VARIANTS.values():
+        r = fn(grid, (10, 10), (302, 302))
+        assert not r.success and "not reachable" in r.reason
+        assert r.expanded <= 2 * 512 * 512
+    r = bja_star(grid, (10, 10), (302, 302), mode="exact")
+    assert not r.success
+
+
+# ----------------------------------------------------------------------------- §2.1.2 jump points
+def _row(text: str) -> np.ndarray:
+    return GridMap.from_ascii(text).blocked
+
+
+def test_jump_points_free_line_gets_one_at_the_midpoint():
+    blocked = _row("." * 11)
+    sel = select_jump_points(blocked, (0, 0), (10, 0))
+    assert sel.runs == [] and np.isnan(sel.d2) and np.isnan(sel.d3)
+    assert sel.jump_points.tolist() == [[5, 0]]
+
+
+def test_jump_points_fig3_open_and_dense_stretches():
+    # S . . . . . . # # . # . # # . . . . . G : an open stretch, dense obstacles, an open stretch
+    line = "......." + "##.#.##" + "......"
+    blocked = _row(line)
+    sel = select_jump_points(blocked, (0, 0), (len(line) - 1, 0))
+    assert sel.runs == [(7, 8), (10, 10), (12, 13)]
+    assert sel.flanks == [((6, 0), (9, 0)), ((9, 0), (11, 0)), ((11, 0), (14, 0))]
+    assert sel.d1 == pytest.approx([3.0, 2.0, 3.0])
+    assert sel.d2 == pytest.approx(6.0)          # S to the free cell in front of the first run
+    assert sel.d3 == pytest.approx(5.0)          # the free cell behind the last run to G
+    assert [st.open for st in sel.stretches] == [True, False, False, True]
+    assert sel.jump_points.tolist() == [[3, 0], [16, 0]]     # midpoints of the two open stretches
+
+
+def test_jump_threshold_decides_what_is_open():
+    blocked = _row("...#...#.")
+    loose = select_jump_points(blocked, (0, 0), (8, 0), threshold=3)
+    assert loose.jump_points.tolist() == [[1, 0], [5, 0]]
+    strict = select_jump_points(blocked, (0, 0), (8, 0), threshold=4)
+    assert strict.jump_points.tolist() == []
+    with pytest.raises(ValueError, match="jump_threshold"):
+        select_jump_points(blocked, (0, 0), (8, 0), threshold=0)
+
+
+def test_jump_points_on_a_diagonal_line_lie_on_the_supercover():
+    blocked = np.zeros((12, 12), bool)
+    blocked[5:7, 5:7] = True
+    sel = select_jump_points(blocked, (0, 0), (11, 11))
+    line = {tuple(c) for c in sel.line.tolist()}
+    assert len(sel.runs) == 1 and len(sel.jump_points) == 2
+    for j in sel.jump_points.tolist():
+        assert tuple(j) in line and not blocked[j[1], j[0]]
+    # ordered from S to G
+    assert sel.jump_points[0].sum() < sel.jump_points[1].sum()
+
+
+# ----------------------------------------------------------------------------- §2.1.3 meeting node
+def test_meeting_node_fig4a_midpoint_free():
+    blocked = np.zeros((9, 21), bool)
+    m = find_meeting_node(blocked, (0, 4), (20, 4))
+    assert m.cell == (10, 4) and m.radius == 0.0
+
+
+def test_meeting_node_fig4b_i_within_the_first_circle():
+    blocked = np.zeros((31, 31), bool)
+    blocked[12:19, 12:19] = True                      # midpoint (15, 15) inside a 7x7 block
+    m = find_meeting_node(blocked, (0, 15), (30, 15), step=10)
+    assert m.radii[:2] == [0.0, 10.0]                 # one step of m = 10 suffices ...
+    assert m.radius <= 10.0 and not blocked[m.cell[1], m.cell[0]]
+    free = np.argwhere(~blocked)[:, ::-1]
+    nearest = np.hypot(free[:, 0] - 15, free[:, 1] - 15).min()
+    assert np.hypot(m.cell[0] - 15, m.cell[1] - 15) <= nearest + 1.0   # ... then halving tightens it
+    # of the nearest ring, the smallest Manhattan substitution value |S-L| + |L-G|: on the S-G row
+    assert m.cell in {(11, 15), (19, 15)}
+
+
+def test_meeting_node_fig4b_ii_grows_the_circle():
+    blocked = np.zeros((61, 61), bool)
+    blocked[5:56, 5:56] = True                         # midpoint (30, 30) deep inside: 26 cells to free
+    m = find_meeting_node(blocked, (0, 30), (60, 30), step=10)
+    assert m.radii[:4] == [0.0, 10.0, 20.0, 30.0]      # m1 = 10, m2 = 20, m3 = 30
+    assert 26.0 <= m.radius < 27.0 and not blocked[m.cell[1], m.cell[0]]
+    assert m.cell in {(4, 30), (56, 30)}
+
+
+def test_meeting_node_guides_the_bidirectional_search():
+    blocked = np.zeros((21, 41), bool)
+    blocked[3:18, 18:23] = True                        # a block on the midpoint of S-G
+    grid = GridMap.from_array(blocked)
+    r = bja_star(grid, (0, 10), (40, 10))
+    mx, my = r.info["meeting_node"]
+    assert not blocked[my, mx] and (mx, my) in {tuple(c) for c in r.info["intervals"]["heuristic_forward"]}
+    assert validate_path(blocked, r.path, (0, 10), (40, 10)) == (True, "ok")
+
+
+# ----------------------------------------------------------------------------- switches
+@pytest.fixture(scope="module")
+def den(movingai_dir):
+    grid = GridMap.from_movingai(movingai_dir / "dao" / "den312d.map")
+    scen = sorted(load_scenarios(movingai_dir / "dao" / "den312d.map.scen"),
+                  key=lambda s: -s.optimal_length)[:6]
+    return grid, scen
+
+
+def test_switches_change_behaviour(den):
+    grid, scen = den
+    sc = scen[0]
+    full = bja_star(grid, sc.start, sc.goal)
+    one = bja_star_1(grid, sc.start, sc.goal)
+    two = bja_star_2(grid, sc.start, sc.goal)
+    assert len(full.info["jump_points"]) > 0 and full.info["meeting_node"] is not None
+    assert len(one.info["jump_points"]) > 0 and one.info["meeting_node"] is None
+    assert len(two.info["jump_points"]) == 0 and two.info["meeting_node"] is not None
+    assert "heuristic_backward" not in one.info["intervals"]
+    assert len({(r.expanded, r.generated) for r in (full, one, two)}) == 3
+    for r in (full, one, two):
+        assert validate_path(grid.blocked, r.path, sc.start, sc.goal) == (True, "ok")
+
+
+def test_bja_star_2_never_reports_jump_points(oracle_cases):
+    for blocked, s, g, nbh, _ in oracle_cases[:10]:
+        r = bja_star_2(GridMap.from_array(blocked), s, g, neighbourhood=nbh)
+        assert r.info["jump_points"].shape == (0, 2) and r.info["jump_selection"] is None
+
+
+def test_neighbourhood_switch_and_open_area_moves():
+    grid = GridMap.from_array(np.zeros((13, 13), bool))
+    r24 = bja_star(grid, (1, 1), (11, 6), mode="exact")
+    r8 = bja_star(grid, (1, 1), (11, 6), mode="exact", neighbourhood=8)
+    fast = bja_star(grid, (1, 1), (11, 6))
+    steps = {name: np.abs(np.diff(r.path, axis=0)).max(axis=1) for name, r in
+             (("24", r24), ("8", r8), ("fast", fast))}
+    assert steps["24"].max() == 2 and steps["fast"].max() == 2 and steps["8"].max() == 1
+    assert r24.length == pytest.approx(5 * np.sqrt(5))            # five (2, 1) moves, no turn
+    assert r24.turns == 0 and r8.turns >= 1 and r8.length > r24.length
+    # from a corner cell (neighbours outside the map) only the inner 8 moves are allowed
+    corner = bja_star(grid, (0, 0), (10, 5), mode="exact")
+    assert np.abs(corner.path[1] - corner.path[0]).max() == 1
+
+
+def test_penalty_term_changes_the_search(den):
+    grid, scen = den
+    counts = {beta: tuple(bja_star(grid, s.start, s.goal, beta=beta).expanded for s in scen)
+              for beta in (0.0, 3.0)}
+    assert counts[0.0] != counts[3.0]
+
+
+def test_results_are_deterministic_across_reused_buffers(den):
+    grid, scen = den
+    a1 = bja_star(grid, scen[0].start, scen[0].goal)
+    bja_star(grid, scen[1].start, scen[1].goal, mode="exact")
+    bja_star(GridMap.from_array(np.zeros((5, 5), bool)), (0, 0), (4, 4))
+    a2 = bja_star(grid, scen[0].start, scen[0].goal)
+    assert np.array_equal(a1.path, a2.path) and (a1.expanded, a1.generated) == (a2.expanded, a2.generated)
+
+
+def test_start_equals_goal_and_plan_entry_point():
+    grid = GridMap.from_ascii("....\n.##.\n....")
+    r = plan(grid, (0, 0), (0, 0), method="bja_star")
+    assert r.success and r.path.tolist() == [[0, 0]] and r.length == 0.0
+    for method in VARIANTS:
+        r = plan(grid, (0, 1), (3, 1), method=method)
+        assert r.success and r.method == method
+        assert validate_path(grid.blocked, r.path, (0, 1), (3, 1)) == (True, "ok")
+
+
+# ----------------------------------------------------------------------------- bad input
+@pytest.mark.parametrize("options, match", [
+    ({"foo": 1}, "unknown option"),
+    ({"neighbourhood": 16}, "neighbourhood"),
+    ({"mode": "slow"}, "mode"),
+    ({"beta": -1.0}, "beta"),
+    ({"epsilon": float("nan")}, "epsilon"),
+    ({"epsilon": 3.0, "d_cap": 2.0}, "d_cap"),
+    ({"jump_threshold": 0}, "jump_threshold"),
+    ({"meeting_step": 0}, "meeting_step"),
+    ({"heuristic": "chebyshev"}, "heuristic"),
+    ({"mode": "exact", "heuristic": "manhattan"}, "admissible"),
+    ({"mode": "exact", "weight": 2.0}, "weight"),
+    ({"bidirectional": "yes"}, "bidirectional"),
+    ({"alternation": "random"}, "alternation"),
+])
+def test_bad_options_raise_value_error(options, match):
+    grid = GridMap.from_array(np.zeros((6, 6), bool))
+    with pytest.raises(ValueError, match=match):
+        bja_star(grid, (0, 0), (5, 5), **options)
+
+
+def test_ablations_refuse_to_undo_their_configuration():
+    grid = GridMap.from_array(np.zeros((6, 6), bool))
+    with pytest.raises(ValueError, match="bja_star_1 fixes bidirectional"):
+        bja_star_1(grid, (0, 0), (5, 5), bidirectional=True)
+    with pytest.raises(ValueError, match="bja_star_2 fixes jump_points"):
+        bja_star_2(grid, (0, 0), (5, 5), jump_points=True)
+
+
+def test_blocked_or_outside_cells_are_named():
+    grid = GridMap.from_ascii("..#\n...")
+    with pytest.raises(ValueError, match=r"goal \(x=2, y=0\) is a blocked cell"):
+        bja_star(grid, (0, 0), (2, 0))
+    with pytest.raises(ValueError, match=r"start \(x=9, y=0\) is outside"):
+        bja_star(grid, (9, 0), (0, 0))
