@@ -162,6 +162,32 @@ def segment_obstacle_distance(blocked: np.ndarray, ax: float, ay: float, bx: flo
 
 
 @njit(cache=True)
+def _point_obstacle_distance(blocked: np.ndarray, clearance: np.ndarray, px: float, py: float,
+                             res: float, reach: float) -> float:
+    h, w = blocked.shape
+    best = min(reach, _border_distance(px, py, w * res, h * res))
+    c = int(np.floor(px / res))
+    r = int(np.floor(py / res))
+    if c < 0 or r < 0 or c >= w or r >= h or blocked[r, c]:
+        return 0.0
+    off = np.hypot(px - (c + 0.5) * res, py - (r + 0.5) * res)
+    # lower bound: |p - B| >= |centre_c - centre_B| - |p - centre_c| - half diagonal of B
+    if clearance[r, c] - off - res * np.sqrt(0.5) >= best:
+        return best
+    c_lo = max(0, int(np.floor((px - best) / res)))
+    c_hi = min(w - 1, int(np.floor((px + best) / res)))
+    r_lo = max(0, int(np.floor((py - best) / res)))
+    r_hi = min(h - 1, int(np.floor((py + best) / res)))
+    for rr in range(r_lo, r_hi + 1):
+        for cc in range(c_lo, c_hi + 1):
+            if blocked[rr, cc]:
+                d = _point_box_distance(px, py, cc * res, rr * res, (cc + 1) * res, (rr + 1) * res)
+                if d < best:
+                    best = d
+    return best
+
+
+@njit(cache=True)
 def points_obstacle_distance(blocked: np.ndarray, clearance: np.ndarray, points: np.ndarray,
                              res: float, reach: float) -> np.ndarray:
     """Exact distance (m) from each world point ``(N, 2)`` to the nearest blocked cell or the map
@@ -170,38 +196,9 @@ def points_obstacle_distance(blocked: np.ndarray, clearance: np.ndarray, points:
     ``clearance`` is the grid's distance transform (:attr:`GridMap.clearance`): a point whose cell
     centre is far from every blocked centre is settled from it without the exact search.
     """
-    h, w = blocked.shape
-    n = points.shape[0]
-    out = np.empty(n)
-    half_diag = res * np.sqrt(0.5)
-    for i in range(n):
-        px = points[i, 0]
-        py = points[i, 1]
-        best = min(reach, _border_distance(px, py, w * res, h * res))
-        c = int(np.floor(px / res))
-        r = int(np.floor(py / res))
-        if c < 0 or r < 0 or c >= w or r >= h:
-            out[i] = 0.0
-            continue
-        if blocked[r, c]:
-            out[i] = 0.0
-            continue
-        off = np.hypot(px - (c + 0.5) * res, py - (r + 0.5) * res)
-        # lower bound: |p - B| >= |centre_c - centre_B| - |p - centre_c| - half diagonal of B
-        if clearance[r, c] - off - half_diag >= best:
-            out[i] = best
-            continue
-        c_lo = max(0, int(np.floor((px - best) / res)))
-        c_hi = min(w - 1, int(np.floor((px + best) / res)))
-        r_lo = max(0, int(np.floor((py - best) / res)))
-        r_hi = min(h - 1, int(np.floor((py + best) / res)))
-        for rr in range(r_lo, r_hi + 1):
-            for cc in range(c_lo, c_hi + 1):
-                if blocked[rr, cc]:
-                    d = _point_box_distance(px, py, cc * res, rr * res, (cc + 1) * res, (rr + 1) * res)
-                    if d < best:
-                        best = d
-        out[i] = best
+    out = np.empty(points.shape[0])
+    for i in range(points.shape[0]):
+        out[i] = _point_obstacle_distance(blocked, clearance, points[i, 0], points[i, 1], res, reach)
     return out
 
 
@@ -458,9 +455,65 @@ def _smooth_turns(corners: list[Corner], straight_gap: np.ndarray, signs: np.nda
     return int(len(idx) - np.count_nonzero(merged))
 
 
-def _leg_distance(blocked: np.ndarray, a: np.ndarray, b: np.ndarray, res: float, reach: float) -> float:
-    return float(segment_obstacle_distance(blocked, float(a[0]), float(a[1]), float(b[0]), float(b[1]),
-                                           res, reach))
+@njit(cache=True)
+def _ragged_parameters(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For pieces with ``counts[i]`` samples each: the piece of every sample and its parameter
+    ``k / counts[i]`` for ``k = 1..counts[i]`` (the piece's start is the previous piece's end)."""
+    counts = np.asarray(counts, dtype=np.int64)
+    piece = np.repeat(np.arange(len(counts)), counts)
+    starts = np.cumsum(counts) - counts
+    local = np.arange(int(counts.sum())) - np.repeat(starts, counts) + 1
+    return piece, local / np.repeat(counts, counts).astype(np.float64)
+
+
+@njit(cache=True)
+def _collision_free_cuts(blocked: np.ndarray, clear: np.ndarray, res: float, vert: np.ndarray,
+                         u_in: np.ndarray, u_out: np.ndarray, c: np.ndarray, cap: np.ndarray,
+                         lo: np.ndarray, active: np.ndarray, clearance: float, n_ladder: int,
+                         spacing: float) -> np.ndarray:
+    """Per corner, the largest cut ``d`` on the ladder ``cap·(lo/cap)^(k/(n-1))`` whose curve keeps
+    ``clearance`` (or as much as the two legs it replaces keep); 0 where none does.
+
+    The curve is sampled at most ``2d/(m-1) <= spacing`` apart, so every point of it is within
+    ``d/(m-1)`` of a sample: requiring that much distance at the samples proves the whole curve
+    collision-free.
+    """
+    n = vert.shape[0]
+    cut = np.zeros(n)
+    for i in range(n):
+        if not active[i]:
+            continue
+        vx, vy = vert[i, 0], vert[i, 1]
+        ix, iy, ox, oy = u_in[i, 0], u_in[i, 1], u_out[i, 0], u_out[i, 1]
+        steps = n_ladder if cap[i] > lo[i] else 1
+        for k in range(steps):
+            d = cap[i] if steps == 1 else cap[i] * (lo[i] / cap[i]) ** (k / (steps - 1))
+            m = min(4096, max(16, int(np.ceil(2.0 * d / spacing)) + 1))
+            margin = d / (m - 1)
+            reach = clearance + margin + 1e-9
+            p0x, p0y = vx - d * ix, vy - d * iy
+            p3x, p3y = vx + d * ox, vy + d * oy
+            need = margin
+            if clearance > 0.0:
+                legs = min(segment_obstacle_distance(blocked, p0x, p0y, vx, vy, res, reach),
+                           segment_obstacle_distance(blocked, vx, vy, p3x, p3y, res, reach))
+                need = max(min(clearance, legs), margin)
+            p1x, p1y = vx - (1.0 - c[i]) * d * ix, vy - (1.0 - c[i]) * d * iy
+            p2x, p2y = vx + (1.0 - c[i]) * d * ox, vy + (1.0 - c[i]) * d * oy
+            ok = True
+            for j in range(m):
+                t = j / (m - 1)
+                s = 1.0 - t
+                b0, b1, b2, b3 = s * s * s, 3.0 * s * s * t, 3.0 * s * t * t, t * t * t  # Eq. 14, B3
+                px = b0 * p0x + b1 * p1x + b2 * p2x + b3 * p3x
+                py = b0 * p0y + b1 * p1y + b2 * p2y + b3 * p3y
+                if _point_obstacle_distance(blocked, clear, px, py, res, reach) < need:
+                    ok = False
+                    break
+            if ok:
+                cut[i] = d
+                break
+    return cut
 
 
 def smooth_corners(grid: GridMap, vertices: np.ndarray, clearance: float = 0.0,
@@ -494,7 +547,9 @@ def smooth_corners(grid: GridMap, vertices: np.ndarray, clearance: float = 0.0,
         need = f * (1.0 + 1e-6) / max_curvature  # κ_peak = f / d <= κ_max  <=>  d >= f / κ_max
     cap_limit = np.inf if max_cut is None else float(max_cut)
 
-    # allocate cuts; drop the worst curvature-infeasible corner until the rest fit
+    # allocate cuts; drop curvature-infeasible corners (worst first) until the rest fit. Corners
+    # compete only with their neighbours, so every infeasible corner that is worse than its left
+    # and at least as bad as its right neighbour is dropped in the same round (ties go left).
     active = turning.copy()
     status = np.array(["smooth" if t else "straight" for t in turning], dtype=object)
     while True:
@@ -502,61 +557,43 @@ def smooth_corners(grid: GridMap, vertices: np.ndarray, clearance: float = 0.0,
         bad = active & (cap < need)
         if not bad.any():
             break
-        worst = np.flatnonzero(bad)[np.argmax((need / np.maximum(cap, 1e-300))[bad])]
-        active[worst] = False
-        status[worst] = "sharp: curvature"
+        ratio = np.where(bad, need / np.maximum(cap, 1e-300), -np.inf)
+        padded = np.concatenate([[-np.inf], ratio, [-np.inf]])
+        drop = bad & (ratio > padded[:-2]) & (ratio >= padded[2:])
+        active[drop] = False
+        status[drop] = "sharp: curvature"
 
-    # per corner: the largest collision-free cut among a geometric ladder from cap down. Samples
-    # are at most `spacing` apart along the curve, so between two samples the curve is within
-    # spacing/2 of one: a sample distance >= spacing/2 proves the whole curve collision-free.
-    cut = np.zeros(n_c)
-    n_ladder = 10
-    for i in np.flatnonzero(active):
-        lo = max(need[i], cap[i] * 0.02)
-        ladder = np.geomspace(cap[i], lo, n_ladder) if cap[i] > lo else np.array([cap[i]])
-        m = int(np.clip(np.ceil(2.0 * cap[i] / (res / 32.0)), 16, 4096))
-        margin = ladder / (m - 1)  # half the largest sample spacing (curve length <= 2d)
-        reach = clearance + float(margin.max()) + 1e-9
-        t = np.linspace(0.0, 1.0, m)
-        ctrl = corner_controls(v[i + 1], u_in[i], u_out[i], ladder, np.full(len(ladder), c[i]))
-        pts = bezier_points(ctrl, t).reshape(-1, 2)
-        dist = points_obstacle_distance(grid.blocked, grid.clearance, pts, res, reach)
-        # the curve keeps `clearance`, or at least as much as the two legs it replaces keep
-        legs = np.array([min(_leg_distance(grid.blocked, v[i + 1] - dk * u_in[i], v[i + 1], res, reach),
-                             _leg_distance(grid.blocked, v[i + 1], v[i + 1] + dk * u_out[i], res, reach))
-                         for dk in ladder])
-        need_clear = np.maximum(np.minimum(clearance, legs), margin)
-        ok = (dist.reshape(len(ladder), m) >= need_clear[:, None]).all(axis=1)
-        if ok.any():
-            cut[i] = ladder[np.argmax(ok)]
-        else:
-            active[i] = False
-            status[i] = "sharp: collision"
+    # per corner: the largest collision-free cut on a geometric ladder from cap down
+    lo = np.maximum(need, cap * 0.02)
+    cut = _collision_free_cuts(grid.blocked, grid.clearance, res, v[1:-1], u_in, u_out, c, cap, lo,
+                               active, float(clearance), 10, res / 32.0)
+    collided = active & (cut <= 0.0)
+    status[collided] = "sharp: collision"
+    active &= ~collided
 
-    # assemble the dense path: straight piece, corner curve, straight piece, ...
+    # assemble the dense path: start, straight piece 0, corner 0, straight piece 1, corner 1, ...
     cut_v = np.concatenate([[0.0], cut, [0.0]])
-    pieces: list[np.ndarray] = []
-    kappa: list[np.ndarray] = []
-    straight_gap = np.empty(len(seg_len))
-    for j in range(len(seg_len)):
-        a = v[j] + cut_v[j] * u[j]
-        b = v[j + 1] - cut_v[j + 1] * u[j]
-        gap = max(seg_len[j] - cut_v[j] - cut_v[j + 1], 0.0)
-        straight_gap[j] = gap
-        k = max(1, int(np.ceil(gap / step)))
-        s = np.linspace(0.0, 1.0, k + 1)[1:] if pieces else np.linspace(0.0, 1.0, k + 1)
-        if gap > 1e-12 or not pieces:
-            pieces.append(a + s[:, None] * (b - a))
-            kappa.append(np.zeros(len(s)))
-        if j < n_c and active[j]:
-            d = cut[j]
-            m = max(8, int(np.ceil(2.0 * d / step)))
-            t = np.linspace(0.0, 1.0, m + 1)[1:]
-            ctrl = corner_controls(v[j + 1], u_in[j], u_out[j], d, c[j])
-            pieces.append(bezier_points(ctrl, t))
-            kappa.append(bezier_curvature(ctrl, t))
-    path = np.concatenate(pieces)
-    curvature = np.concatenate(kappa)
+    a = v[:-1] + cut_v[:-1, None] * u
+    b = v[1:] - cut_v[1:, None] * u
+    straight_gap = np.maximum(seg_len - cut_v[:-1] - cut_v[1:], 0.0)
+    k_straight = np.where(straight_gap > 1e-12, np.maximum(1, np.ceil(straight_gap / step)), 0)
+    k_straight = k_straight.astype(np.int64)
+    seg_of, s_par = _ragged_parameters(k_straight)
+    straight_pts = a[seg_of] + s_par[:, None] * (b - a)[seg_of]
+    curved = np.flatnonzero(active)
+    m_curve = np.maximum(8, np.ceil(2.0 * cut[curved] / step)).astype(np.int64)
+    cor_of, t_par = _ragged_parameters(m_curve)
+    ctrl = corner_controls(v[curved + 1], u_in[curved], u_out[curved], cut[curved], c[curved])[cor_of]
+    curve_pts = np.einsum("mk,mkd->md", _bernstein3(t_par), ctrl)
+    d1 = np.einsum("mk,mkd->md", _bernstein3_d1(t_par), ctrl)
+    d2 = np.einsum("mk,mkd->md", _bernstein3_d2(t_par), ctrl)
+    speed = np.maximum(np.hypot(d1[:, 0], d1[:, 1]), 1e-300)
+    curve_kappa = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / speed**3
+    # straight piece j has order 2j, the curve of corner i (between pieces i and i+1) 2i+1
+    order = np.concatenate([[-1], 2 * seg_of, 2 * curved[cor_of] + 1])
+    idx = np.argsort(order, kind="stable")
+    path = np.concatenate([v[:1], straight_pts, curve_pts])[idx]
+    curvature = np.concatenate([[0.0], np.zeros(len(straight_pts)), curve_kappa])[idx]
     corners = [
         Corner((float(v[i + 1, 0]), float(v[i + 1, 1])), float(deflection[i]), float(cut[i]),
                str(status[i]), float(f[i] / cut[i]) if cut[i] > 0 else (0.0 if not turning[i] else np.inf))
