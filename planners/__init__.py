@@ -10,6 +10,7 @@ from planners.grid import GridMap
 from planners.movingai import Scenario, load_scenarios, map_for_scenario, read_map
 from planners.obstacles import MovingObstacles
 from planners.result import PlanResult
+from planners.smoothing import SmoothingResult, smooth_path
 from planners.vehicle import VehicleParams
 
 __all__ = [
@@ -18,6 +19,7 @@ __all__ = [
     "GridMap",
     "PlanResult",
     "Scenario",
+    "SmoothingResult",
     "VehicleParams",
     "count_turns",
     "get_planner",
@@ -27,6 +29,7 @@ __all__ = [
     "plan",
     "read_map",
     "segment_is_free",
+    "smooth_path",
     "supercover",
     "validate_path",
 ]
