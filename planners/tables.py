@@ -308,13 +308,14 @@ def length_statistics(
 def format_statistics(stats: list[dict[str, Any]], title: str = "Table 4: path length statistics") -> str:
     """Aligned text of :func:`length_statistics`."""
     header = ["Algorithm", "Best (m)", "Mean (m)", "Std (m)", "Mean / optimal", "Std / optimal",
-              "Median time (ms)", "Failed"]
-    rows = []
+              "Median time (ms)", "Failed", "Status"]
+    rows, notes = [], []
     for s in stats:
         if s["status"] != "ok" or s["mean_m"] is None:
-            rows.append([s["label"], "-", "-", "-", "-", "-", "-", s.get("reason", "all failed")])
+            rows.append([s["label"], "-", "-", "-", "-", "-", "-", str(s.get("failed", "-")), s["status"]])
+            notes.append(f"  {s['label']}: {s.get('reason', 'every query failed')}")
             continue
         rows.append([s["label"], f"{s['best_m']:.3f}", f"{s['mean_m']:.3f}", f"{s['std_m']:.3f}",
                      f"{s['mean_ratio']:.4f}", f"{s['std_ratio']:.4f}",
-                     f"{s['median_time_s'] * 1e3:.3f}", str(s["failed"])])
-    return format_rows(title, header, rows)
+                     f"{s['median_time_s'] * 1e3:.3f}", str(s["failed"]), "ok"])
+    return format_rows(title, header, rows) + ("\n" + "\n".join(notes) if notes else "")
