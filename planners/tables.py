@@ -213,7 +213,7 @@ def run_method(grid: GridMap, start, goal, label: str, method: str, options: dic
 
     try:
         get_planner(method)
-    except ImportError as exc:  # another part of the project not in this build
+    except (ImportError, AttributeError) as exc:  # another part of the project not in this build
         return Row(label, method, options, "unavailable", reason=f"{type(exc).__name__}: {exc}")
     result, times = _timed_plan(grid, start, goal, method, options, repeats, warmup)
     if not result.success:
