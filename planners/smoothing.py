@@ -4,7 +4,9 @@ Three stages turn a planner's cell path into a reference path a car can drive:
 
 1. **Key nodes** — the turning points of the cell path (collinear runs collapse to their ends).
 2. **Redundant nodes removed** — greedy line of sight over the key nodes: from each kept node,
-   jump to the farthest later key node it can see. A shortcut is legal under the one validity rule
+   jump to the farthest later key node it can see (by default the same is also run over every
+   cell of the path and the shorter result kept: greedy shortcutting is a heuristic, and either
+   candidate set wins on some paths). A shortcut is legal under the one validity rule
    (:func:`planners.geometry.segment_is_free`, optionally against ``grid.inflated(clearance)``) and,
    when ``clearance > 0``, only if the whole segment keeps at least ``clearance`` metres from every
    blocked cell (exact segment-to-square distance). The planner's own steps are always allowed, so
@@ -43,7 +45,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from planners.geometry import count_turns, segment_is_free, validate_path
+from planners.geometry import count_turns, path_length, segment_is_free, validate_path
 from planners.grid import GridMap
 
 STAGE_NAMES = ("planner", "key_nodes", "redundant_removed", "bezier")
@@ -54,6 +56,7 @@ STAGE_LABELS = {
     "bezier": "path smoothing (cubic Bezier)",
 }
 HANDLES = ("arc", "g2")
+LINE_OF_SIGHT = ("best", "key_nodes", "cells")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -620,6 +623,7 @@ def smooth_path(
     max_curvature: float | None = None,
     *,
     inflate: bool = False,
+    line_of_sight: str = "best",
     handle: str = "arc",
     step: float | None = None,
     max_cut: float | None = None,
@@ -636,6 +640,9 @@ def smooth_path(
         max_curvature: the bicycle model's ``κ_max = tan(δ_max)/L`` in 1/m
             (``VehicleParams().max_curvature``); ``None`` means unconstrained.
         inflate: line-of-sight tests against ``grid.inflated(clearance)`` as well.
+        line_of_sight: the nodes the greedy shortcutting may keep: ``"key_nodes"`` (the paper's
+            order of stages), ``"cells"`` (every cell of the path, so a shortcut may leave a
+            straight run part-way) or ``"best"`` (default: both, the shorter result).
         handle: ``"arc"`` (near-circular corners, default) or ``"g2"`` (curvature-continuous).
         step: spacing (m) of the dense output path; default a tenth of a cell.
         max_cut: upper bound (m) on how far before a corner its curve may start.
@@ -664,6 +671,8 @@ def smooth_path(
         raise ValueError(f"smooth_path: clearance must be a finite number >= 0 (metres), got {clearance}")
     if max_curvature is not None and not (np.isfinite(max_curvature) and max_curvature > 0):
         raise ValueError(f"smooth_path: max_curvature must be > 0 (1/m) or None, got {max_curvature}")
+    if line_of_sight not in LINE_OF_SIGHT:
+        raise ValueError(f"smooth_path: line_of_sight must be one of {LINE_OF_SIGHT}, got {line_of_sight!r}")
     if handle not in HANDLES:
         raise ValueError(f"smooth_path: handle must be one of {HANDLES}, got {handle!r}")
     if step is not None and not (np.isfinite(step) and step > 0):
@@ -687,6 +696,10 @@ def smooth_path(
 
     t0 = time.perf_counter()
     short = remove_redundant_nodes(grid, key, clearance, inflate)
+    if line_of_sight != "key_nodes":
+        from_cells = remove_redundant_nodes(grid, cells, clearance, inflate)
+        if line_of_sight == "cells" or path_length(from_cells) < path_length(short) - 1e-12:
+            short = from_cells
     add("redundant_removed", short, grid.cell_to_world(short), count_turns(short), time.perf_counter() - t0)
 
     t0 = time.perf_counter()
@@ -698,6 +711,6 @@ def smooth_path(
     min_clear = float(points_obstacle_distance(grid.blocked, grid.clearance, dense, res, reach).min())
     return SmoothingResult(
         stages, dense, kappa, corners, clearance, max_curvature, min_clear, method,
-        {"inflate": inflate, "handle": handle, "step": step if step is not None else res / 10.0,
-         "max_cut": max_cut},
+        {"inflate": inflate, "line_of_sight": line_of_sight, "handle": handle,
+         "step": step if step is not None else res / 10.0, "max_cut": max_cut},
     )

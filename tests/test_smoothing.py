@@ -98,6 +98,24 @@ def test_resolution_scales_lengths_and_world_points():
     assert np.allclose(b.path[0], [0.75, 9.25])
 
 
+@pytest.mark.parametrize("name", ["map1", "map2"])
+def test_line_of_sight_candidates(name):
+    grid = builtin_map(name)
+    path = plan(grid, *builtin_endpoints(name), method="dijkstra", neighbourhood=24).path
+    lengths = {}
+    for los in ("key_nodes", "cells", "best"):
+        out = smooth_path(grid, path, clearance=CAR.radius, line_of_sight=los)
+        short = out.stages["redundant_removed"].cells
+        assert validate_path(grid.blocked, short, tuple(path[0]), tuple(path[-1]))[0]
+        lengths[los] = out.stages["redundant_removed"].length
+    key_set = {tuple(c) for c in key_nodes(path).tolist()}
+    only_key = smooth_path(grid, path, line_of_sight="key_nodes").stages["redundant_removed"].cells
+    assert {tuple(c) for c in only_key.tolist()} <= key_set
+    assert lengths["best"] == pytest.approx(min(lengths["key_nodes"], lengths["cells"]))
+    with pytest.raises(ValueError, match="line_of_sight"):
+        smooth_path(grid, path, line_of_sight="all")
+
+
 def test_key_nodes_are_the_turning_points():
     path = np.array([[0, 0], [1, 0], [2, 0], [3, 1], [4, 2], [4, 3], [4, 4]])
     assert key_nodes(path).tolist() == [[0, 0], [2, 0], [4, 2], [4, 4]]
