@@ -53,7 +53,14 @@ def settings() -> dict[str, dict]:
             "car": {"clearance": car.radius, "max_curvature": car.max_curvature}}
 
 
-def run_map(grid: GridMap, problems: list[tuple], planners: list[str], theta: bool) -> list[dict]:
+def median_run(grid: GridMap, path, opts: dict, repeats: int):
+    """The run of median total time among ``repeats`` post-processings of one path."""
+    runs = sorted((smooth_path(grid, path, **opts) for _ in range(repeats)), key=lambda r: r.time_s)
+    return runs[len(runs) // 2]
+
+
+def run_map(grid: GridMap, problems: list[tuple], planners: list[str], theta: bool,
+            repeats: int) -> list[dict]:
     rows = []
     for method in planners:
         paths, theta_len = [], []
@@ -68,7 +75,7 @@ def run_map(grid: GridMap, problems: list[tuple], planners: list[str], theta: bo
             if not paths:
                 continue
             smooth_path(grid, paths[0], **opts)  # warm-up (compilation)
-            recs = [smooth_path(grid, p, **opts) for p in paths]
+            recs = [median_run(grid, p, opts, repeats) for p in paths]
             st = {k: [r.stages[k] for r in recs] for k in recs[0].stages}
             base = np.array([s.length for s in st["planner"]])
             row = {
@@ -100,6 +107,7 @@ def main() -> None:
     ap.add_argument("--scenarios", type=int, default=5 if os.environ.get("BJADWA_QUICK") == "1" else 20,
                     help="longest scenarios per map (default 20; 5 with BJADWA_QUICK=1)")
     ap.add_argument("--planners", nargs="+", default=["astar", "bja_star"])
+    ap.add_argument("--repeats", type=int, default=5, help="post-processing runs per path (median kept)")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "postprocessing.json")
     args = ap.parse_args()
     planners = available(args.planners)
@@ -107,12 +115,12 @@ def main() -> None:
     t0 = time.perf_counter()
     rows = []
     for name in sorted(BUILTIN_MAPS):
-        rows += run_map(builtin_map(name), [builtin_endpoints(name)], planners, theta)
+        rows += run_map(builtin_map(name), [builtin_endpoints(name)], planners, theta, args.repeats)
     for m in MAPS:
         grid = GridMap.from_movingai(ROOT / "data" / "movingai" / f"{m}.map")
         scen = sorted(load_scenarios(ROOT / "data" / "movingai" / f"{m}.map.scen"),
                       key=lambda s: s.optimal_length)[-args.scenarios:]
-        rows += run_map(grid, [(s.start, s.goal) for s in scen], planners, theta)
+        rows += run_map(grid, [(s.start, s.goal) for s in scen], planners, theta, args.repeats)
     header = ["map", "planner", "setting", "paths", "length ratio (LOS / Bezier)", "turns (plan/LOS/Bezier)",
               "ms (LOS / Bezier / total)", "sharp / corners", "min clear (m)", "vs Theta*"]
     body = [[r["map"], r["planner"], r["setting"], str(r["paths"]),
@@ -124,7 +132,8 @@ def main() -> None:
     print(format_rows("Post-processing (paper Table 2) per map, planner and setting", header, body))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     meta = {"python": platform.python_version(), "machine": platform.machine(), "cpus": os.cpu_count(),
-            "scenarios_per_map": args.scenarios, "planners": planners, "theta_star": theta,
+            "scenarios_per_map": args.scenarios, "repeats": args.repeats, "planners": planners,
+            "theta_star": theta,
             "settings": settings(), "wall_s": time.perf_counter() - t0}
     args.out.write_text(json.dumps({"meta": meta, "rows": rows}, indent=2) + "\n")
     print(f"wrote {args.out}", file=sys.stderr)
