@@ -84,6 +84,8 @@ def test_builtin_maps_car_limits(name, method):
     out = smooth_path(grid, res, clearance=CAR.radius, max_curvature=CAR.max_curvature)
     check_invariants(grid, res.path, out, CAR.radius, CAR.max_curvature)
     assert not out.sharp_corners  # 1 m cells leave room for this car everywhere on these maps
+    if method == "astar":  # 8-neighbour steps keep >= 0.5 m from blocked cells: the car fits
+        assert brute_distance(grid, out.path).min() >= CAR.radius - grid.resolution / 64
     assert out.stages["redundant_removed"].turns < out.stages["key_nodes"].turns
     assert out.length < out.stages["key_nodes"].length
 
