@@ -212,19 +212,24 @@ def key_nodes(path: np.ndarray) -> np.ndarray:
     """The turning points of a cell path ``(N, 2)``: start, goal and every node where the step
     direction changes (exact integer test)."""
     p = np.asarray(path, dtype=np.int64)
+    return p[key_node_indices(p)]
+
+
+def key_node_indices(path: np.ndarray) -> np.ndarray:
+    """Indices of :func:`key_nodes` in ``path``."""
+    p = np.asarray(path, dtype=np.int64)
     if len(p) < 3:
-        return p.copy()
+        return np.arange(len(p))
     d = np.diff(p, axis=0)
     cross = d[:-1, 0] * d[1:, 1] - d[:-1, 1] * d[1:, 0]
     dot = d[:-1, 0] * d[1:, 0] + d[:-1, 1] * d[1:, 1]
     turn = (cross != 0) | (dot <= 0)
-    keep = np.concatenate([[True], turn, [True]])
-    return p[keep]
+    return np.flatnonzero(np.concatenate([[True], turn, [True]]))
 
 
 @njit(cache=True)
 def _greedy_line_of_sight(mask: np.ndarray, blocked: np.ndarray, nodes: np.ndarray, res: float,
-                          clearance: float) -> np.ndarray:
+                          clearance: float, horizon: int) -> np.ndarray:
     n = nodes.shape[0]
     keep = np.empty(n, np.int64)
     keep[0] = 0
@@ -232,7 +237,8 @@ def _greedy_line_of_sight(mask: np.ndarray, blocked: np.ndarray, nodes: np.ndarr
     i = 0
     while i < n - 1:
         nxt = i + 1  # the planner's own step is always legal
-        for j in range(n - 1, i + 1, -1):
+        last = n - 1 if horizon <= 0 else min(n - 1, i + horizon)
+        for j in range(last, i + 1, -1):
             x0, y0, x1, y1 = nodes[i, 0], nodes[i, 1], nodes[j, 0], nodes[j, 1]
             if not segment_is_free(mask, x0, y0, x1, y1):
                 continue
@@ -249,15 +255,47 @@ def _greedy_line_of_sight(mask: np.ndarray, blocked: np.ndarray, nodes: np.ndarr
     return keep[:k]
 
 
+@njit(cache=True)
+def _all_steps_free(blocked: np.ndarray, path: np.ndarray) -> bool:
+    h, w = blocked.shape
+    for i in range(path.shape[0]):
+        x, y = path[i, 0], path[i, 1]
+        if x < 0 or y < 0 or x >= w or y >= h or blocked[y, x]:
+            return False
+        if i > 0:
+            if x == path[i - 1, 0] and y == path[i - 1, 1]:
+                return False
+            if not segment_is_free(blocked, path[i - 1, 0], path[i - 1, 1], x, y):
+                return False
+    return True
+
+
+def _check_cells(grid: GridMap, cells: np.ndarray) -> tuple[bool, str]:
+    """:func:`planners.geometry.validate_path`, with a compiled fast path for valid input."""
+    if (cells.ndim == 2 and cells.shape[1] == 2 and len(cells) and np.issubdtype(cells.dtype, np.integer)
+            and _all_steps_free(grid.blocked, np.ascontiguousarray(cells, dtype=np.int64))):
+        return True, "ok"
+    return validate_path(grid.blocked, cells)
+
+
 def remove_redundant_nodes(grid: GridMap, nodes: np.ndarray, clearance: float = 0.0,
-                           inflate: bool = False) -> np.ndarray:
-    """Greedy line-of-sight shortcutting of a node sequence (cells ``(N, 2)``); see module doc."""
+                           inflate: bool = False, horizon: int | None = None) -> np.ndarray:
+    """Greedy line-of-sight shortcutting of a node sequence (cells ``(N, 2)``); see module doc.
+
+    ``horizon`` bounds how many nodes ahead a shortcut may reach (``None``: to the goal).
+    """
+    return nodes[redundant_node_indices(grid, nodes, clearance, inflate, horizon)]
+
+
+def redundant_node_indices(grid: GridMap, nodes: np.ndarray, clearance: float = 0.0,
+                           inflate: bool = False, horizon: int | None = None) -> np.ndarray:
+    """Indices into ``nodes`` of the nodes :func:`remove_redundant_nodes` keeps."""
     nodes = np.ascontiguousarray(nodes, dtype=np.int64)
     if len(nodes) < 3:
-        return nodes.copy()
+        return np.arange(len(nodes))
     mask = grid.inflated(clearance) if inflate else grid.blocked
-    idx = _greedy_line_of_sight(mask, grid.blocked, nodes, float(grid.resolution), float(clearance))
-    return nodes[idx]
+    return _greedy_line_of_sight(mask, grid.blocked, nodes, float(grid.resolution), float(clearance),
+                                 0 if horizon is None else max(1, int(horizon)))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -294,13 +332,13 @@ def corner_controls(vertex: np.ndarray, u_in: np.ndarray, u_out: np.ndarray, d: 
 
 def bezier_points(ctrl: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Points of cubic Bézier curves ``ctrl (..., 4, 2)`` at parameters ``t (T,)`` → ``(..., T, 2)``."""
-    return np.einsum("tk,...kd->...td", _bernstein3(t), ctrl)
+    return _bernstein3(t) @ ctrl
 
 
 def bezier_curvature(ctrl: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Signed curvature ``κ = (x'y'' - y'x'') / |B'|³`` of cubic Béziers at ``t`` → ``(..., T)``."""
-    d1 = np.einsum("tk,...kd->...td", _bernstein3_d1(t), ctrl)
-    d2 = np.einsum("tk,...kd->...td", _bernstein3_d2(t), ctrl)
+    d1 = _bernstein3_d1(t) @ ctrl
+    d2 = _bernstein3_d2(t) @ ctrl
     cross = d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]
     speed = np.hypot(d1[..., 0], d1[..., 1])
     return cross / np.maximum(speed, 1e-300) ** 3
@@ -315,13 +353,39 @@ def handle_fraction(deflection: np.ndarray, handle: str) -> np.ndarray:
     return np.clip(4.0 / 3.0 * np.tan(theta / 4.0) / half, 1e-6, 1.0)
 
 
-_T_PEAK = np.linspace(0.0, 1.0, 257)
+@njit(cache=True)
+def _unit_peak_curvature(u_in: np.ndarray, u_out: np.ndarray, c: np.ndarray, samples: int) -> np.ndarray:
+    n = u_in.shape[0]
+    out = np.zeros(n)
+    for i in range(n):
+        # d = 1 around V = 0: P0 = -u_in, P1 = -(1-c) u_in, P2 = (1-c) u_out, P3 = u_out;
+        # B' = 3[(1-t)² a + 2(1-t)t b + t² e], B'' = 6[(1-t)(b - a) + t(e - b)] with the control
+        # polygon's legs a = P1 - P0, b = P2 - P1, e = P3 - P2
+        ax, ay = c[i] * u_in[i, 0], c[i] * u_in[i, 1]
+        bx = (1.0 - c[i]) * (u_in[i, 0] + u_out[i, 0])
+        by = (1.0 - c[i]) * (u_in[i, 1] + u_out[i, 1])
+        ex, ey = c[i] * u_out[i, 0], c[i] * u_out[i, 1]
+        best = 0.0
+        for j in range(samples):
+            t = j / (samples - 1)
+            s = 1.0 - t
+            d1x = 3.0 * (s * s * ax + 2.0 * s * t * bx + t * t * ex)
+            d1y = 3.0 * (s * s * ay + 2.0 * s * t * by + t * t * ey)
+            d2x = 6.0 * (s * (bx - ax) + t * (ex - bx))
+            d2y = 6.0 * (s * (by - ay) + t * (ey - by))
+            sp = np.sqrt(d1x * d1x + d1y * d1y)
+            if sp > 0.0:
+                best = max(best, abs(d1x * d2y - d1y * d2x) / (sp * sp * sp))
+        out[i] = best
+    return out
 
 
 def unit_peak_curvature(u_in: np.ndarray, u_out: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """``max_t |κ(t)|`` of the corner curve with cut ``d = 1`` (curvature scales as ``1/d``)."""
-    ctrl = corner_controls(np.zeros(2), u_in, u_out, np.ones(len(u_in)), c)
-    return np.abs(bezier_curvature(ctrl, _T_PEAK)).max(axis=-1)
+    """``max_t |κ(t)|`` of the corner curve with cut ``d = 1`` (curvature scales as ``1/d``),
+    sampled at 257 parameters."""
+    return _unit_peak_curvature(np.ascontiguousarray(u_in, dtype=np.float64),
+                                np.ascontiguousarray(u_out, dtype=np.float64),
+                                np.ascontiguousarray(c, dtype=np.float64), 257)
 
 
 @dataclass(frozen=True)
@@ -663,10 +727,10 @@ def smooth_path(
         if not np.array_equal(cells, np.round(cells)):
             raise ValueError("smooth_path: path must hold integer cells (x, y), got fractional values")
         cells = cells.astype(np.int64)
-    ok, reason = validate_path(grid.blocked, cells)
+    ok, reason = _check_cells(grid, cells)
     if not ok:
         raise ValueError(f"smooth_path: invalid path on map {grid.name!r}: {reason}")
-    cells = cells.astype(np.int64)
+    cells = np.ascontiguousarray(cells, dtype=np.int64)
     if not (np.isfinite(clearance) and clearance >= 0):
         raise ValueError(f"smooth_path: clearance must be a finite number >= 0 (metres), got {clearance}")
     if max_curvature is not None and not (np.isfinite(max_curvature) and max_curvature > 0):
@@ -691,13 +755,18 @@ def smooth_path(
     add("planner", cells, world, count_turns(cells), planner_time)
 
     t0 = time.perf_counter()
-    key = key_nodes(cells)
+    key_idx = key_node_indices(cells)
+    key = cells[key_idx]
     add("key_nodes", key, grid.cell_to_world(key), count_turns(key), time.perf_counter() - t0)
 
     t0 = time.perf_counter()
-    short = remove_redundant_nodes(grid, key, clearance, inflate)
+    kept = key_idx[redundant_node_indices(grid, key, clearance, inflate)]  # indices into cells
+    short = cells[kept]
     if line_of_sight != "key_nodes":
-        from_cells = remove_redundant_nodes(grid, cells, clearance, inflate)
+        # over all cells, shortcuts reaching up to twice as far (in path cells) as the longest
+        # key-node shortcut, which bounds the greedy scan (quadratic in the path length otherwise)
+        horizon = None if line_of_sight == "cells" else 2 * int(np.diff(kept).max(initial=1)) + 16
+        from_cells = remove_redundant_nodes(grid, cells, clearance, inflate, horizon)
         if line_of_sight == "cells" or path_length(from_cells) < path_length(short) - 1e-12:
             short = from_cells
     add("redundant_removed", short, grid.cell_to_world(short), count_turns(short), time.perf_counter() - t0)
