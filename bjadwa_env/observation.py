@@ -21,7 +21,8 @@ heading (world y axis rotated; the world's y axis points down the printed map, s
 
 ``"dict"`` — ``{"state": <the flat Box>, "movers": Box(-1, 1, (5·K_m,))}``: the K_m = ``movers``
 nearest active movers, nearest first, row-major (5 values per mover, 1-D so that
-stable-baselines3's ``MultiInputPolicy`` takes it without a warning): ``(x, y) / mover_range`` (ego frame, clipped),
+stable-baselines3's ``MultiInputPolicy`` takes it without a warning): ``(x, y) / mover_range``
+(ego frame, clipped),
 ``(vx, vy) / (2·max_speed)`` relative to the ego (ego frame, clipped), and 1.0 for a present row
 (rows beyond the active count are all zeros).
 """

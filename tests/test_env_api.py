@@ -90,7 +90,8 @@ def _rollout_digest(env_id: str, seed: int, n: int) -> str:
     obs, _ = env.reset(seed=seed)
     for _ in range(n):
         obs, r, te, tr, info = env.step(rng.uniform(-1, 1, 2).astype(np.float32))
-        for part in (obs["state"], obs["movers"], np.array([r]), env.unwrapped.ego_state, env.unwrapped.movers.positions):
+        u = env.unwrapped
+        for part in (obs["state"], obs["movers"], np.array([r]), u.ego_state, u.movers.positions):
             h.update(np.ascontiguousarray(part).tobytes())
         if te or tr:
             obs, _ = env.reset()
@@ -146,7 +147,7 @@ def test_time_limit_truncates():
     env = gym.make("bjadwa/Mixed-v0", max_episode_steps=30, config={"movers": 0})
     env.reset(seed=0)
     stop = env.unwrapped.command_to_action(0.0, 0.0)
-    for k in range(30):
+    for _ in range(30):
         _, _, te, tr, _ = env.step(stop)
         assert not te
     assert tr
