@@ -62,7 +62,9 @@ def merge_blocked_cells(blocked: np.ndarray) -> np.ndarray:
 def ray_grid(blocked: np.ndarray, res: float, ox: float, oy: float, dx: float, dy: float,
              max_range: float) -> float:
     """Distance along the unit ray ``(dx, dy)`` from ``(ox, oy)`` to the first blocked cell (or the
-    map edge), capped at ``max_range``. Exact cell traversal (Amanatides & Woo 1987)."""
+    map edge), capped at ``max_range``. Exact cell traversal (Amanatides & Woo 1987); a ray through
+    an exact lattice corner hits a blocked cell touching that corner (the grid's rule: touching at a
+    corner counts)."""
     h, w = blocked.shape
     gx = ox / res
     gy = oy / res
@@ -91,14 +93,31 @@ def ray_grid(blocked: np.ndarray, res: float, ox: float, oy: float, dx: float, d
             t = t_x
             cx += step_x
             t_x += t_dx
-        else:
+        elif t_y < t_x:
             t = t_y
             cy += step_y
             t_y += t_dy
+        else:
+            # through a corner: the two side cells touch the ray there
+            t = t_x
+            if t >= max_range:
+                return max_range
+            if _blocked_or_out(blocked, cx + step_x, cy) or _blocked_or_out(blocked, cx, cy + step_y):
+                return t
+            cx += step_x
+            cy += step_y
+            t_x += t_dx
+            t_y += t_dy
         if t >= max_range:
             return max_range
-        if cx < 0 or cy < 0 or cx >= w or cy >= h or blocked[cy, cx]:
+        if _blocked_or_out(blocked, cx, cy):
             return t
+
+
+@njit(cache=True)
+def _blocked_or_out(blocked: np.ndarray, cx: int, cy: int) -> bool:
+    h, w = blocked.shape
+    return cx < 0 or cy < 0 or cx >= w or cy >= h or blocked[cy, cx]
 
 
 @njit(cache=True)

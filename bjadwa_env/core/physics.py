@@ -109,12 +109,15 @@ class World:
         _read_positions(got, self.mover_rows, traffic.active, traffic.pos)
 
     def sync(self, ego_state: np.ndarray, traffic: Traffic) -> None:
-        """Write the current poses without advancing time (used at reset)."""
-        _fill_records(self._set_records, self.ego_row, ego_state, self.mover_rows, traffic.pos,
-                      np.zeros_like(traffic.vel), traffic.ang)
-        pb.set_space_bodies(self.space, _SET_FIELDS, self._set_buf)
-        self.space.reindex_shapes_for_body(self.ego_body)
-        for body in self.mover_bodies:
+        """Pose every body without advancing time (at reset). Uses the body properties, which update
+        the bodies' transforms at once (a batch write only takes effect for queries after a step)."""
+        bodies = [self.ego_body, *self.mover_bodies]
+        poses = [(ego_state[0], ego_state[1], ego_state[2])]
+        poses += [(traffic.pos[i, 0], traffic.pos[i, 1], traffic.ang[i]) for i in range(len(traffic))]
+        for body, (x, y, a) in zip(bodies, poses, strict=True):
+            body.position = (float(x), float(y))
+            body.angle = float(a)
+            body.velocity = (0.0, 0.0)
             self.space.reindex_shapes_for_body(body)
 
     def ego_contacts(self) -> tuple[bool, bool]:

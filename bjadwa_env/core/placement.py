@@ -60,13 +60,35 @@ def _seg_point_distance(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> float:
     return float(np.hypot(*(a + t * d - p)))
 
 
+@njit(cache=True)
+def _free_cells(blocked: np.ndarray, res: float, radius: float) -> np.ndarray:
+    h, w = blocked.shape
+    out = np.empty((h * w, 2), dtype=np.int64)
+    n = 0
+    for y in range(h):
+        for x in range(w):
+            if not blocked[y, x] and point_clearance(blocked, res, (x + 0.5) * res, (y + 0.5) * res,
+                                                     radius + 1e-9) >= radius:
+                out[n, 0] = x
+                out[n, 1] = y
+                n += 1
+    return out[:n].copy()
+
+
+_FREE_CACHE: dict[tuple[int, float], tuple[GridMap, np.ndarray]] = {}
+
+
 def free_cells(grid: GridMap, radius: float) -> np.ndarray:
-    """Cells ``(K, 2)`` ``(x, y)`` whose centre has at least ``radius`` of exact clearance."""
-    ys, xs = np.nonzero(~grid.blocked)
-    keep = [i for i in range(len(xs)) if point_clearance(
-        grid.blocked, grid.resolution, (xs[i] + 0.5) * grid.resolution, (ys[i] + 0.5) * grid.resolution,
-        radius + 1e-9) >= radius]
-    return np.stack([xs[keep], ys[keep]], axis=1) if keep else np.empty((0, 2), dtype=np.int64)
+    """Cells ``(K, 2)`` ``(x, y)`` whose centre has at least ``radius`` of exact clearance (cached per
+    grid object and radius)."""
+    key = (id(grid), float(radius))
+    hit = _FREE_CACHE.get(key)
+    if hit is None or hit[0] is not grid:
+        if len(_FREE_CACHE) > 64:
+            _FREE_CACHE.clear()
+        hit = (grid, _free_cells(grid.blocked, grid.resolution, float(radius)))
+        _FREE_CACHE[key] = hit
+    return hit[1]
 
 
 def random_endpoints(grid: GridMap, rng: np.random.Generator, radius: float, min_distance: float,
