@@ -210,7 +210,8 @@ class TrafficConfig(_Validated):
     idm_max_brake: float = _f(4.0, "hardest braking a mover applies (m/s^2)", lo=0.0, lo_open=True)
     idm_headway: float = _f(1.0, "IDM desired time headway T (s)", lo=0.0)
     idm_min_gap: float = _f(0.4, "IDM jam distance s0 (m)", lo=0.0)
-    yield_to_ego: bool = _f(False, "movers treat the ego as a leader when it is ahead in their path")
+    yield_to_ego: bool = _f(False, "movers treat the ego as a leader when it is ahead in their path "
+                            "(brake for it); off by default: the ego must keep clear itself")
 
 
 @dataclass(frozen=True)
@@ -222,6 +223,8 @@ class EnvConfig(_Validated):
                       choices=tuple(METHODS))
     plan_inflation: float = _f(0.4, "plan on the grid inflated by this radius (m; ~ the car's circumscribing "
                                "radius)", lo=0.0)
+    smooth_path: bool = _f(True, "post-process the planned path (planners.smoothing: redundant nodes "
+                           "removed, cubic Bezier corners within the car's curvature limit)")
     goal_tolerance: float = _f(0.5, "success when the ego reference point is this close to the goal (m)",
                                lo=0.0, lo_open=True)
     vehicle: VehicleConfig = _sub(VehicleConfig, "the ego car")
@@ -247,8 +250,6 @@ class OncomingConfig(EnvConfig):
     max_oncoming: int = _f(4, "pool of oncoming cars alive at once", lo=0, hi=64)
     car_length: float = _f(0.7, "length of a mover car (m)", lo=0.0, lo_open=True)
     car_width: float = _f(0.4, "width of a mover car (m)", lo=0.0, lo_open=True)
-    traffic: TrafficConfig = _sub(lambda: TrafficConfig(yield_to_ego=True),
-                                  "the movers' driver model (oncoming cars yield to the ego)")
 
 
 @dataclass(frozen=True)

@@ -15,11 +15,15 @@ from planners.grid import GridMap
 
 
 def plan_reference(grid: GridMap, start: tuple[int, int], goal: tuple[int, int], method: str,
-                   inflation: float) -> np.ndarray | None:
+                   inflation: float, max_curvature: float | None = None,
+                   smooth: bool = True) -> np.ndarray | None:
     """World path ``(N, 2)`` (metres) from cell ``start`` to cell ``goal``, or ``None`` if there is none.
 
     The search runs on the grid inflated by ``inflation`` metres when start and goal are free there
-    and it connects them, else on the raw grid (narrow passages stay usable).
+    and it connects them, else on the raw grid (narrow passages stay usable). With ``smooth`` the
+    cell path is post-processed by ``planners.smoothing.smooth_path`` (key nodes, redundant nodes
+    removed keeping ``inflation`` metres of clearance, cubic Bézier corners within the car's
+    curvature limit ``max_curvature``) into a dense polyline from the start to the goal centre.
     """
     candidates = []
     if inflation > 0:
@@ -30,8 +34,21 @@ def plan_reference(grid: GridMap, start: tuple[int, int], goal: tuple[int, int],
     for g in candidates:
         result = plan(g, start, goal, method=method)
         if result.success:
-            return result.world_path(grid.resolution)
+            if not smooth or len(result.path) < 3:
+                return result.world_path(grid.resolution)
+            from planners.smoothing import smooth_path
+
+            dense = smooth_path(grid, result.path, clearance=inflation, max_curvature=max_curvature).path
+            return drop_repeats(dense)
     return None
+
+
+def drop_repeats(path: np.ndarray) -> np.ndarray:
+    """The polyline without zero-length segments (consecutive repeated points)."""
+    p = np.asarray(path, dtype=np.float64)
+    keep = np.ones(len(p), dtype=bool)
+    keep[1:] = np.any(np.diff(p, axis=0) != 0.0, axis=1)
+    return np.ascontiguousarray(p[keep])
 
 
 def arc_lengths(path: np.ndarray) -> np.ndarray:

@@ -19,7 +19,7 @@ from bjadwa_env.action import ContinuousAction
 from bjadwa_env.config import EnvConfig, from_dict
 from bjadwa_env.core.geometry import ego_clearance, lidar_scan
 from bjadwa_env.core.physics import World
-from bjadwa_env.core.reference import arc_lengths, plan_reference, project
+from bjadwa_env.core.reference import arc_lengths, plan_reference, point_at, project
 from bjadwa_env.core.rewards import reward_terms
 from bjadwa_env.core.traffic import Traffic
 from bjadwa_env.observation import observation_type
@@ -139,7 +139,8 @@ class BjadwaEnv(gym.Env):
         cfg = self.config
         for _ in range(MAX_LAYOUT_ATTEMPTS):
             layout = self._generate(self.np_random)
-            path = plan_reference(layout.grid, layout.start, layout.goal, cfg.planner, cfg.plan_inflation)
+            path = plan_reference(layout.grid, layout.start, layout.goal, cfg.planner, cfg.plan_inflation,
+                                  self.vehicle.max_curvature, cfg.smooth_path)
             if path is not None and len(path) >= 2:
                 break
         else:
@@ -154,9 +155,9 @@ class BjadwaEnv(gym.Env):
         self._cum = arc_lengths(self._path)
         self.goal_array = self._path[-1].copy()
         heading = layout.heading
-        if heading is None:
-            d = self._path[1] - self._path[0]
-            heading = float(np.arctan2(d[1], d[0]))
+        if heading is None:   # along the path: towards its point 0.5 m (of arc) ahead
+            px, py = point_at(self._path, self._cum, min(0.5, 0.5 * float(self._cum[-1])))
+            heading = float(np.arctan2(py - self._path[0, 1], px - self._path[0, 0]))
         self._state = np.array([self._path[0, 0], self._path[0, 1], heading, 0.0, 0.0])
         world = self._world
         if world is None or world.grid is not layout.grid or not world.matches(self.traffic):
