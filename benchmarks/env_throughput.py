@@ -65,6 +65,48 @@ def run(env_id: str, steps: int, render: bool, seed: int = 0) -> dict[str, float
     }
 
 
+def profile(env_id: str = "bjadwa/Mixed-v0", n: int = 5000) -> dict[str, float]:
+    """Microseconds per call of each part of one step (Mixed-v0: 10 movers, 32 beams)."""
+    from bjadwa_env.core.geometry import lidar_scan
+    from bjadwa_env.core.reference import project
+    from planners.vehicle import step_state
+
+    env = gym.make(env_id, config={"movers": 10})
+    env.reset(seed=0)
+    u = env.unwrapped
+    stop = u.command_to_action(0.0, 0.0)
+    t, st, g = u.traffic, u._state, u.grid
+    out = np.empty(32)
+
+    def timed(fn) -> float:
+        fn()
+        t0 = time.perf_counter()
+        for _ in range(n):
+            fn()
+        return 1e6 * (time.perf_counter() - t0) / n
+
+    rows = {
+        "env.step (gym.make wrappers)": timed(lambda: env.step(stop)),
+        "env.unwrapped.step": timed(lambda: u.step(stop)),
+        "traffic.update (IDM, numba)": timed(lambda: t.update(st, 0.4, 0.1)),
+        "step_state (bicycle model)": timed(lambda: step_state(st, 0.0, 0.0, u._limits, 0.1, st)),
+        "world.step (pymunk batch set + step + get)": timed(lambda: u._world.step(st, t, 0.1)),
+        "world.ego_contacts (pymunk shape query)": timed(u._world.ego_contacts),
+        "project onto reference path": timed(lambda: project(u._path, u._cum, st[0], st[1], u._s, 2.0)),
+        "lidar, numba (32 beams)": timed(lambda: lidar_scan(g.blocked, g.resolution, st[0], st[1], st[2], 5.0,
+                                                            t.pos, t.ang, t.ext, t.kind, t.active, out)),
+        "lidar, pymunk segment_query_first (32 beams)": timed(lambda: u._world.lidar(st[0], st[1], st[2], 32,
+                                                                                      5.0, out)),
+        "clearances (exact, numba)": timed(u._clearances),
+        "observation (flat)": timed(lambda: u.observation_type.observe(u)),
+        "render rgb_array": 0.0,
+    }
+    renv = gym.make(env_id, render_mode="rgb_array")
+    renv.reset(seed=0)
+    rows["render rgb_array"] = timed(renv.render) if n else 0.0
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=20_000)
@@ -80,11 +122,14 @@ def main() -> None:
             print(f"{env_id:22s} render={r['render']:9s} {r['steps_per_s']:9.0f} steps/s "
                   f"({r['steps_per_s_excluding_resets']:.0f} without resets; {r['resets']} resets, "
                   f"{r['reset_ms']:.2f} ms each; {r['movers']} movers, {r['lidar_beams']} beams)")
+    prof = profile(n=2000)
+    for name, us in prof.items():
+        print(f"  {name:48s} {us:8.2f} us")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     meta = {"python": platform.python_version(), "machine": platform.machine(),
             "processor": platform.processor(),
             "cpus": os.cpu_count(), "gymnasium": gym.__version__}
-    args.out.write_text(json.dumps({"meta": meta, "results": rows}, indent=2) + "\n")
+    args.out.write_text(json.dumps({"meta": meta, "results": rows, "profile_us": prof}, indent=2) + "\n")
     print(f"wrote {args.out}")
 
 

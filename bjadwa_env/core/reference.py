@@ -70,9 +70,10 @@ def project(path: np.ndarray, cum: np.ndarray, x: float, y: float, s_prev: float
     best_h = 0.0
     if n == 1:
         return 0.0, 0.0, 0.0
-    for i in range(n - 1):
-        if cum[i + 1] < s_prev - window or cum[i] > s_prev + window:
-            continue
+    first = max(0, np.searchsorted(cum, s_prev - window) - 1)
+    for i in range(first, n - 1):
+        if cum[i] > s_prev + window:
+            break
         ax, ay = path[i, 0], path[i, 1]
         ex = path[i + 1, 0] - ax
         ey = path[i + 1, 1] - ay

@@ -77,6 +77,7 @@ class BjadwaEnv(gym.Env):
         self._renderer = None
         self._debug_rollouts: np.ndarray | None = None
         self._state = np.zeros(5)
+        self._path_cache: dict[tuple, tuple[GridMap, np.ndarray | None]] = {}
 
     # ------------------------------------------------------------------ scenario hooks
     def _map_diagonal(self) -> float:
@@ -136,11 +137,9 @@ class BjadwaEnv(gym.Env):
         super().reset(seed=seed)
         if options:
             raise ValueError(f"reset options are not supported, got keys {sorted(options)}")
-        cfg = self.config
         for _ in range(MAX_LAYOUT_ATTEMPTS):
             layout = self._generate(self.np_random)
-            path = plan_reference(layout.grid, layout.start, layout.goal, cfg.planner, cfg.plan_inflation,
-                                  self.vehicle.max_curvature, cfg.smooth_path)
+            path = self._plan(layout)
             if path is not None and len(path) >= 2:
                 break
         else:
@@ -227,6 +226,21 @@ class BjadwaEnv(gym.Env):
             self._renderer = None
 
     # ------------------------------------------------------------------ internals
+    def _plan(self, layout: Layout) -> np.ndarray | None:
+        """The reference path, cached per (grid object, start, goal): scenarios with a fixed map and
+        fixed endpoints plan once."""
+        key = (id(layout.grid), layout.start, layout.goal)
+        hit = self._path_cache.get(key)
+        if hit is not None and hit[0] is layout.grid:
+            return hit[1]
+        cfg = self.config
+        path = plan_reference(layout.grid, layout.start, layout.goal, cfg.planner, cfg.plan_inflation,
+                              self.vehicle.max_curvature, cfg.smooth_path)
+        if len(self._path_cache) >= 256:
+            self._path_cache.clear()
+        self._path_cache[key] = (layout.grid, path)
+        return path
+
     def _draw_spawns(self, lanes: np.ndarray) -> None:
         t = self.traffic
         rng = self.np_random

@@ -21,14 +21,15 @@ class OncomingEnv(BjadwaEnv):
     The paper's car-meeting scene (Fig. 16). A straight two-lane road (``road_length`` x
     2·``lane_width``, kerbs as blocked rows) runs along +x; the ego drives in the lower lane
     (larger y, right-hand traffic on the printed map). ``parked_obstacles`` blocks stand in the
-    ego's lane, covering all of it, so the reference path swerves into the other lane to pass
-    them, where a stream of oncoming cars (boxes of
-    ``car_length`` x ``car_width``, IDM gap keeping, spawned at the right edge every
-    ``oncoming_gap`` metres and removed at the left edge) drives towards the ego. The ego has to
-    wait for a gap — the stop-and-wait behaviour the paper reports — or pass safely: the
-    reference path runs along the oncoming cars' line, and beside a parked obstacle only 0.55 m
-    is left next to an oncoming car for the 0.4 m wide ego. Oncoming cars do not brake for the ego unless
-    ``traffic.yield_to_ego`` is set.
+    ego's lane, covering all of it but the cell next to the centre line, so the reference path
+    (planned with the car's clearance) swerves into the other lane to pass them, where a stream
+    of oncoming cars (boxes of ``car_length`` x ``car_width``, IDM gap keeping, spawned at the
+    right edge every ``oncoming_gap`` metres and removed at the left edge) drives towards the ego.
+    The ego has to wait for a gap — the stop-and-wait behaviour the paper reports — or pass safely: beside a
+    parked obstacle the reference path runs 0.5 m from the oncoming cars' line, so their
+    footprints pass 0.1 m apart (the circumscribing discs overlap). Oncoming cars do not brake for
+    the ego unless ``traffic.yield_to_ego`` is set (which can deadlock a planner that waits for
+    them while they wait for it).
 
     ## Action Space
 
@@ -103,7 +104,7 @@ class OncomingEnv(BjadwaEnv):
             if room < 0:
                 break
             x0 = x + int(rng.integers(0, max(1, room // max(1, cfg.parked_obstacles)) + 1))
-            blocked[lane + 1:h - 1, x0:x0 + length] = True   # the whole of the ego's lane
+            blocked[lane + 2:h - 1, x0:x0 + length] = True   # the ego's lane but its cell by the centre line
             x = x0 + length + _cells(2.5, res)
         grid = GridMap(blocked, res, "oncoming-road")
         # the oncoming lane: right edge -> left edge, at the centre of the upper lane
