@@ -305,19 +305,38 @@ def _row(entry: dict, method: str, options: dict | None = None) -> dict | None:
     return None
 
 
-def goals(maps: list[dict]) -> dict[str, Any]:
-    """The issue's speed goal: our exact A* within 1.5x pyastar2d's median time on the large maps."""
-    speed = {}
+#: families on which issue 2 asks BJA* for at most half of A*'s time and expansions
+HALVING_FAMILIES = ("street", "dao", "room")
+
+
+def goals(maps: list[dict]) -> list[dict[str, Any]]:
+    """Issue 2's measured goals, one entry per (goal, map): ``value``, ``target`` and ``met``."""
+    out: list[dict[str, Any]] = []
+
+    def add(goal: str, e: dict, value: float | None, target: float) -> None:
+        if value is not None:
+            out.append({"goal": goal, "map": e["map"], "value": value, "target": target,
+                        "met": bool(value <= target)})
+
     for e in maps:
-        if max(e["width"], e["height"]) < LARGE:
+        a, py, bja = _row(e, "astar", {}), _row(e, "pyastar2d"), _row(e, "bja_star", {})
+        large = max(e["width"], e["height"]) >= LARGE
+        if large and a and py:
+            add("A* time ÷ pyastar2d time", e, a["median_time_ms"] / py["median_time_ms"], 1.5)
+        if bja is None:
             continue
-        ours, theirs = _row(e, "astar", {}), _row(e, "pyastar2d")
-        if ours and theirs:
-            ratio = ours["median_time_ms"] / theirs["median_time_ms"]
-            speed[e["map"]] = {"astar_ms": ours["median_time_ms"], "pyastar2d_ms": theirs["median_time_ms"],
-                               "ratio": ratio, "within_1_5x": ratio <= 1.5}
-    worst = max((e["optimality"]["astar"]["max_abs_error"] for e in maps), default=None)
-    return {"astar_vs_pyastar2d": speed, "astar_max_abs_error_all_maps": worst}
+        if large and py:
+            add("BJA* time ÷ pyastar2d time", e, bja["median_time_ms"] / py["median_time_ms"], 1.0)
+        if e["family"] in HALVING_FAMILIES and a:
+            add("BJA* time ÷ A* time", e, bja["median_time_ms"] / a["median_time_ms"], 0.5)
+            add("BJA* expanded ÷ A* expanded", e, bja["median_expanded"] / a["median_expanded"], 0.5)
+        add("BJA* length ÷ optimal (median)", e, bja["median_length_ratio"], 1.0)
+        for sm in e["smoothing"]:
+            if sm["method"] == "bja_star":
+                add("smoothed BJA* length ÷ Theta* (median)", e, sm["median_length_vs_theta"], 1.02)
+    for e in maps:
+        add("A* max |length − optimal|, all scenarios", e, e["optimality"]["astar"]["max_abs_error"], 1e-3)
+    return out
 
 
 # ------------------------------------------------------------------------------------ output
@@ -333,6 +352,18 @@ def markdown(report: dict[str, Any], large_only: bool = False) -> str:
     lines.append(f"Measured {m['date_utc']} UTC, {m['cpu_count']} cores ({m['machine']}), "
                  f"numba {m['numba']}, pyastar2d {m['pyastar2d']}; "
                  f"{m['longest_per_map']} longest scenarios per map, min of {m['repeat']} runs per query.")
+    lines.append("")
+    lines.append("**Goals of issue 2** (measured in this run):")
+    lines.append("")
+    lines.append("| goal | map | value | target | met |")
+    lines.append("|---|---|---:|---:|---|")
+    shown = {e["map"] for e in report["maps"]
+             if max(e["width"], e["height"]) >= LARGE or e["family"] in HALVING_FAMILIES}
+    for gl in report["goals"]:
+        if large_only and (gl["goal"].startswith("A* max") or gl["map"] not in shown):
+            continue
+        lines.append(f"| {gl['goal']} | {gl['map']} | {gl['value']:.3g} | ≤ {gl['target']:g} | "
+                     f"{'yes' if gl['met'] else '**no**'} |")
     lines.append("")
     lines.append("**Exact A* vs pyastar2d** (median ms per query, every planner timed in turn per "
                  "query; pyastar2d cuts corners and prices diagonals at 1, an easier problem):")
