@@ -69,11 +69,18 @@ def available_variants() -> list[tuple[str, str, dict[str, Any]]]:
     return out
 
 
-def map_suite() -> list[tuple[str, Path, Path]]:
-    """``(family, map path, scenario path)`` for every scenario file of ``data/movingai``."""
+def map_suite(names: list[str] | None = None) -> list[tuple[str, Path, Path]]:
+    """``(family, map path, scenario path)`` for every scenario file of ``data/movingai`` (only
+    those whose ``family/map`` contains one of ``names``, if given)."""
     out = []
     for scen in sorted(MOVINGAI.glob("*/*.scen")):
-        out.append((scen.parent.name, map_for_scenario(scen), scen))
+        map_path = map_for_scenario(scen)
+        key = f"{scen.parent.name}/{map_path.stem}"
+        if names and not any(n in key for n in names):
+            continue
+        out.append((scen.parent.name, map_path, scen))
+    if names and not out:
+        raise ValueError(f"--maps {names}: no map of {MOVINGAI} matches")
     return out
 
 
@@ -262,11 +269,12 @@ def warm_up(variants: list) -> None:
         pass
 
 
-def run(per_map: int, optimality_per_map: int | None, repeat: int) -> dict[str, Any]:
+def run(per_map: int, optimality_per_map: int | None, repeat: int,
+        names: list[str] | None = None) -> dict[str, Any]:
     variants = available_variants()
     warm_up(variants)
     maps = []
-    for family, map_path, scen_path in map_suite():
+    for family, map_path, scen_path in map_suite(names):
         grid = GridMap.from_movingai(map_path)
         scenarios = load_scenarios(scen_path)
         chosen = longest(scenarios, per_map)
@@ -419,6 +427,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="development run: 10 longest scenarios per map, 50 for the optimality check")
     ap.add_argument("--per-map", type=int, default=None, help="longest scenarios per map (default 50)")
     ap.add_argument("--repeat", type=int, default=None, help="runs per query, minimum kept (default 3)")
+    ap.add_argument("--maps", nargs="+", metavar="NAME",
+                    help="only maps whose family/name contains one of these (e.g. street maze512)")
     ap.add_argument("--output", type=Path, default=RESULTS, help=f"JSON output (default {RESULTS})")
     ap.add_argument("--render", type=Path, metavar="JSON",
                     help="print the tables of an earlier run's JSON instead of running")
@@ -432,7 +442,7 @@ def main(argv: list[str] | None = None) -> int:
     repeat = args.repeat or (1 if args.quick else 3)
     if per_map < 1 or repeat < 1:
         raise ValueError("--per-map and --repeat must be >= 1")
-    report = run(per_map, 50 if args.quick else None, repeat)
+    report = run(per_map, 50 if args.quick else None, repeat, args.maps)
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps(report, indent=1))
     print(markdown(report, args.large_only))
