@@ -132,8 +132,9 @@ def test_astar_rejects_bad_options():
     grid = GridMap.from_ascii("...")
     with pytest.raises(ValueError, match="unknown heuristic 'chebyshev'"):
         plan(grid, (0, 0), (2, 0), method="astar", heuristic="chebyshev")
-    with pytest.raises(ValueError, match="weight must be >= 0"):
-        plan(grid, (0, 0), (2, 0), method="astar", weight=-1.0)
+    for bad in (-1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="weight must be a finite number >= 0"):
+            plan(grid, (0, 0), (2, 0), method="astar", weight=bad)
     with pytest.raises(ValueError, match="neighbourhood must be 8 or 24"):
         plan(grid, (0, 0), (2, 0), method="dijkstra", neighbourhood=4)
     with pytest.raises(ValueError, match="unexpected keyword"):

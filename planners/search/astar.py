@@ -10,8 +10,9 @@ suite uses it as the optimality oracle.
 Speed (see ``benchmarks/planning.py``): the kernel runs on the padded flat grid of a
 :class:`~planners.search.workspace.Workspace` (no bounds checks; precomputed move offsets), its
 ``g``/``parent`` buffers are reused across queries and reset lazily by a generation stamp, the
-open list is the hole-sifting binary heap of ``_heap.py`` with ties broken toward larger ``g``,
-and closed nodes are never reopened (optimal for a consistent heuristic).
+open list is the 4-ary heap of ``_heap.py`` on one key with ties broken toward larger ``G``
+(:data:`TIE_EPS`), and closed nodes are never reopened (optimal for a consistent heuristic). On
+the 256×256 and 512×512 Moving AI maps this matches the compiled C++ A* of ``pyastar2d``.
 """
 
 from __future__ import annotations
@@ -192,7 +193,11 @@ def trace_path(parent: np.ndarray, t: int, wp: int, pad: int) -> np.ndarray:
 
 def run_astar(ws: Workspace, side: SearchSide, start: tuple[int, int], goal: tuple[int, int],
               moves: np.ndarray, hkind: int, weight: float) -> tuple[np.ndarray, float, int, int]:
-    """One A* query on a workspace: ``(path cells or empty, cost, expanded, generated)``."""
+    """One A* query on a workspace: ``(path cells or empty, cost, expanded, generated)``.
+
+    The octile and Manhattan heuristics are admissible only for the 8-neighbourhood; with
+    ``MOVES_24`` use ``H_EUCLIDEAN`` or ``H_ZERO`` for optimal paths.
+    """
     s, t = ws.index(start), ws.index(goal)
     with ws.lock:
         gen = side.next_gen()
@@ -232,8 +237,8 @@ def astar(grid: GridMap, start: tuple[int, int], goal: tuple[int, int],
     ``"manhattan"`` (the paper's setting), ``"euclidean"``; ``weight`` > 1 gives weighted A*."""
     if heuristic not in HEURISTICS:
         raise ValueError(f"astar: unknown heuristic {heuristic!r}; choose one of {sorted(HEURISTICS)}")
-    if not weight >= 0:
-        raise ValueError(f"astar: weight must be >= 0, got {weight}")
+    if not (np.isfinite(weight) and weight >= 0):
+        raise ValueError(f"astar: weight must be a finite number >= 0, got {weight}")
     return _run(grid, start, goal, MOVES_8, HEURISTICS[heuristic], float(weight), "astar")
 
 
