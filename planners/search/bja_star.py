@@ -164,7 +164,7 @@ def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float, by:
 def _piecewise_h(x: float, y: float, wp: np.ndarray, prog: np.ndarray, rem: np.ndarray, backward: bool,
                  iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray,
                  sx: float, sy: float, lx: float, ly: float, inv_l2: float,
-                 kind: int, weight: float, beta: float, dspan: float) -> float:
+                 kind: int, weight: float, beta: float, dspan: float, balanced: bool) -> float:
     """H_i(n) = H(n) + C_i(n) (Eq. 6) for one side of the search.
 
     ``t`` is the foot point of n on S→G (Eq. 4's projection; 0 at S, 1 at G). ``H`` is the base
@@ -173,9 +173,14 @@ def _piecewise_h(x: float, y: float, wp: np.ndarray, prog: np.ndarray, rem: np.n
     The piecewise intervals ``iv`` = (S, J1, …, Jk, G) with progress ``ivt`` each have their own
     safety band ``iveps``; C_i is the penalty term (Eq. 5) on the distance to interval i's segment.
     """
+    m = wp.shape[0]
+    if balanced:
+        # exact mode: the average potential (h(n, target) - h(n, root)) / 2 of each side; the two
+        # sides' keys then sum to a lower bound on any S-G path through both frontiers
+        return 0.5 * (_norm(kind, x - wp[m - 1, 0], y - wp[m - 1, 1])
+                      - _norm(kind, x - wp[0, 0], y - wp[0, 1]))
     t = ((x - sx) * lx + (y - sy) * ly) * inv_l2
     p = 1.0 - t if backward else t
-    m = wp.shape[0]
     i = 1
     while i < m - 1 and prog[i] <= p:
         i += 1
@@ -220,7 +225,7 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
             wpf: np.ndarray, progf: np.ndarray, remf: np.ndarray,
             wpb: np.ndarray, progb: np.ndarray, remb: np.ndarray,
             iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray,
-            weight: float, beta: float, dspan: float, cardinality: bool,
+            weight: float, beta: float, dspan: float, alternation: int,
             g_f: np.ndarray, g_b: np.ndarray, par_f: np.ndarray, par_b: np.ndarray,
             mark_f: np.ndarray, mark_b: np.ndarray, base: int,
             kf: np.ndarray, tf: np.ndarray, nf: np.ndarray,
@@ -239,12 +244,13 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
     inv_l2 = 1.0 / l2 if l2 > 0.0 else 0.0
     opened = base
     closed = base + 1
+    balanced = exact and bidirectional
     # roots: S on the forward side, G on the backward side (each closed at its first expansion)
     g_f[s] = 0.0
     par_f[s] = s
     mark_f[s] = opened
     hs = _piecewise_h(sx, sy, wpf, progf, remf, False, iv, ivt, iveps, sx, sy, lx, ly, inv_l2,
-                      kind, weight, beta, dspan)
+                      kind, weight, beta, dspan, balanced)
     size_f = heap_push(kf, tf, nf, 0, hs, hs, s)
     size_b = 0
     generated = 1
@@ -253,20 +259,20 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
         par_b[goal] = goal
         mark_b[goal] = opened
         hg = _piecewise_h(float(goal % w), float(goal // w), wpb, progb, remb, True,
-                          iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan)
+                          iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan, balanced)
         size_b = heap_push(kb, tb, nb, 0, hg, hg, goal)
         generated += 1
     expanded = 0
     best = np.inf          # μ: cost of the best S–G connection seen so far
     meet_u = -1            # the connection is meet_u (forward side) -> meet_v (backward side)
     meet_v = -1
-    top_f = 0.0
-    top_b = 0.0
+    top_f = -np.inf
+    top_b = -np.inf
     side = 0
     while True:
         if not bidirectional:
             forward = True
-        elif cardinality:
+        elif alternation == 1:
             forward = size_f <= size_b     # Pohl's cardinality rule: grow the smaller frontier
         else:
             forward = side == 0            # strict alternation
@@ -284,7 +290,7 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
                 continue
         if bidirectional:
             side = 1 - side
-        if exact and bidirectional and best <= max(top_f, top_b):
+        if balanced and best <= top_f + top_b:
             break          # the bidirectional bound: no cheaper connection can exist
         expanded += 1
         ux = u % w
@@ -330,7 +336,8 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
                         meet_u = v
                         meet_v = v
                     hv = _piecewise_h(float(v % w), float(v // w), wpf, progf, remf, False,
-                                      iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan)
+                                      iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan,
+                                      balanced)
                     if size_f >= kf.shape[0]:
                         kf, tf, nf = _grow(kf, tf, nf)
                     size_f = heap_push(kf, tf, nf, size_f, ng + hv, hv, v)
@@ -376,7 +383,8 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
                         meet_u = v
                         meet_v = v
                     hv = _piecewise_h(float(vx), float(vy), wpb, progb, remb, True,
-                                      iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan)
+                                      iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan,
+                                      balanced)
                     if size_b >= kb.shape[0]:
                         kb, tb, nb = _grow(kb, tb, nb)
                     size_b = heap_push(kb, tb, nb, size_b, ng + hv, hv, v)
@@ -623,7 +631,7 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
                   s[1] * grid.width + s[0], g[1] * grid.width + g[0], bidirectional, exact, kind,
                   wpf, progf, remf, wpb, progb, remb, iv, ivt, iveps,
                   weight, beta, float(opt["d_cap"]) - float(opt["epsilon"]),
-                  opt["alternation"] == "cardinality",
+                  ALTERNATIONS.index(opt["alternation"]),
                   ws.g_f, ws.g_b, ws.par_f, ws.par_b, ws.mark_f, ws.mark_b, base,
                   *ws.heap_f, *ws.heap_b)
     path, cost, expanded, generated, meet_u, meet_v = out[:6]
