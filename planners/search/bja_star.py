@@ -160,7 +160,7 @@ def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float, by:
     return np.sqrt(qx * qx + qy * qy)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _piecewise_h(x: float, y: float, wp: np.ndarray, prog: np.ndarray, rem: np.ndarray, backward: bool,
                  iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray,
                  sx: float, sy: float, lx: float, ly: float, inv_l2: float,
@@ -198,16 +198,7 @@ def _piecewise_h(x: float, y: float, wp: np.ndarray, prog: np.ndarray, rem: np.n
 
 
 # ----------------------------------------------------------------------------- the search
-@njit(cache=True)
-def _grow(keys: np.ndarray, ties: np.ndarray, nodes: np.ndarray):
-    n = keys.shape[0]
-    k2 = np.empty(2 * n, np.float64)
-    t2 = np.empty(2 * n, np.float64)
-    n2 = np.empty(2 * n, np.int64)
-    k2[:n] = keys
-    t2[:n] = ties
-    n2[:n] = nodes
-    return k2, t2, n2
+_EMPTY_PATH = np.empty((0, 2), np.int64)
 
 
 @njit(cache=True)
@@ -234,7 +225,9 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
 
     ``mark[n] < base``: unseen on that side; ``== base``: open; ``== base + 1``: closed. Buffers are
     reused across queries (``base`` grows by 2 per query), so nothing of size h·w is cleared.
-    Returns ``(path, cost, expanded, generated, meet, heaps...)``.
+    Returns ``(path, cost, expanded, generated, meet_u, meet_v, overflow)``; ``overflow`` means an
+    open list ran out of room (the caller grows it and runs the query again; growing inside the
+    loop would make numba reload the arrays at every access and cost a factor of ~3).
     """
     sx = float(s % w)
     sy = float(s // w)
@@ -339,7 +332,7 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
                                       iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan,
                                       balanced)
                     if size_f >= kf.shape[0]:
-                        kf, tf, nf = _grow(kf, tf, nf)
+                        return _EMPTY_PATH, np.inf, expanded, generated, -1, -1, True   # heap full
                     size_f = heap_push(kf, tf, nf, size_f, ng + hv, hv, v)
                     generated += 1
             if met:
@@ -386,14 +379,13 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
                                       iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan,
                                       balanced)
                     if size_b >= kb.shape[0]:
-                        kb, tb, nb = _grow(kb, tb, nb)
+                        return _EMPTY_PATH, np.inf, expanded, generated, -1, -1, True
                     size_b = heap_push(kb, tb, nb, size_b, ng + hv, hv, v)
                     generated += 1
             if met:
                 break
     if meet_u < 0:
-        return (np.empty((0, 2), np.int64), np.inf, expanded, generated, -1, -1,
-                kf, tf, nf, kb, tb, nb)
+        return _EMPTY_PATH, np.inf, expanded, generated, -1, -1, False
     # path: S ... meet_u (forward parents), then meet_v ... G (backward parents)
     nf_len = _chain_length(par_f, meet_u, s)
     nb_len = 0
@@ -413,7 +405,7 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
             path[i, 0] = v % w
             path[i, 1] = v // w
             v = par_b[v]
-    return path, best, expanded, generated, meet_u, meet_v, kf, tf, nf, kb, tb, nb
+    return path, best, expanded, generated, meet_u, meet_v, False
 
 
 # ----------------------------------------------------------------------------- workspace
@@ -428,7 +420,11 @@ class _Workspace:
         self.mark_f = np.zeros(n, np.int64)
         self.mark_b = np.zeros(n, np.int64)
         self.base = 2
-        cap = 1 << 14
+        self.heap_f = self.heap_b = ()
+        self.grow_heaps(2 * n + 64)
+
+    def grow_heaps(self, cap: int) -> None:
+        """(Re)allocate both open lists with room for ``cap`` entries each."""
         self.heap_f = (np.empty(cap, np.float64), np.empty(cap, np.float64), np.empty(cap, np.int64))
         self.heap_b = (np.empty(cap, np.float64), np.empty(cap, np.float64), np.empty(cap, np.int64))
 
@@ -626,16 +622,18 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     moves = MOVES_24
     costs = move_costs(MOVES_24)
     ws = _workspace(grid.height * grid.width)
-    base = ws.next_base()
-    out = _search(mask, grid.height, grid.width, moves, costs, nbh,
-                  s[1] * grid.width + s[0], g[1] * grid.width + g[0], bidirectional, exact, kind,
-                  wpf, progf, remf, wpb, progb, remb, iv, ivt, iveps,
-                  weight, beta, float(opt["d_cap"]) - float(opt["epsilon"]),
-                  ALTERNATIONS.index(opt["alternation"]),
-                  ws.g_f, ws.g_b, ws.par_f, ws.par_b, ws.mark_f, ws.mark_b, base,
-                  *ws.heap_f, *ws.heap_b)
-    path, cost, expanded, generated, meet_u, meet_v = out[:6]
-    ws.heap_f, ws.heap_b = out[6:9], out[9:12]
+    while True:
+        out = _search(mask, grid.height, grid.width, moves, costs, nbh,
+                      s[1] * grid.width + s[0], g[1] * grid.width + g[0], bidirectional, exact, kind,
+                      wpf, progf, remf, wpb, progb, remb, iv, ivt, iveps,
+                      weight, beta, float(opt["d_cap"]) - float(opt["epsilon"]),
+                      ALTERNATIONS.index(opt["alternation"]),
+                      ws.g_f, ws.g_b, ws.par_f, ws.par_b, ws.mark_f, ws.mark_b, ws.next_base(),
+                      *ws.heap_f, *ws.heap_b)
+        path, cost, expanded, generated, meet_u, meet_v, overflow = out
+        if not overflow:
+            break
+        ws.grow_heaps(2 * len(ws.heap_f[0]))     # rare: the buffers stay grown for later queries
     dt = time.perf_counter() - t0
     if len(path) == 0:
         return PlanResult.failure(f"no path from {s} to {g}: the goal is not reachable", method=name,
