@@ -41,7 +41,7 @@ from numba import njit
 from planners.geometry import supercover
 from planners.grid import GridMap
 from planners.result import PlanResult
-from planners.search._heap import heap_pop, heap_push
+from planners.search._heap import heap4_pop, heap4_push
 from planners.search.jump_points import JumpPointSelection, select_jump_points
 from planners.search.meeting_node import MeetingNode, find_meeting_node
 from planners.search.neighbourhoods import MOVES_8, MOVES_24, move_costs
@@ -199,6 +199,9 @@ def _piecewise_h(x: float, y: float, wp: np.ndarray, prog: np.ndarray, rem: np.n
 
 # ----------------------------------------------------------------------------- the search
 _EMPTY_PATH = np.empty((0, 2), np.int64)
+#: ties toward larger G folded into the open-list key, ``F - TIE_EPS·G`` (as in ``astar``): the
+#: exact mode's cost is then optimal to a relative 2^-30.
+TIE_EPS = 2.0**-30
 
 
 @njit(cache=True)
@@ -219,8 +222,7 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
             weight: float, beta: float, dspan: float, alternation: int,
             g_f: np.ndarray, g_b: np.ndarray, par_f: np.ndarray, par_b: np.ndarray,
             mark_f: np.ndarray, mark_b: np.ndarray, base: int,
-            kf: np.ndarray, tf: np.ndarray, nf: np.ndarray,
-            kb: np.ndarray, tb: np.ndarray, nb: np.ndarray):
+            kf: np.ndarray, nf: np.ndarray, kb: np.ndarray, nb: np.ndarray):
     """Forward (from S) and, if ``bidirectional``, backward (from G) best-first search.
 
     ``mark[n] < base``: unseen on that side; ``== base``: open; ``== base + 1``: closed. Buffers are
@@ -237,6 +239,7 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
     inv_l2 = 1.0 / l2 if l2 > 0.0 else 0.0
     opened = base
     closed = base + 1
+    offs = moves[:, 1] * w + moves[:, 0]        # flat index offset of each move
     balanced = exact and bidirectional
     # roots: S on the forward side, G on the backward side (each closed at its first expansion)
     g_f[s] = 0.0
@@ -244,7 +247,7 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
     mark_f[s] = opened
     hs = _piecewise_h(sx, sy, wpf, progf, remf, False, iv, ivt, iveps, sx, sy, lx, ly, inv_l2,
                       kind, weight, beta, dspan, balanced)
-    size_f = heap_push(kf, tf, nf, 0, hs, hs, s)
+    size_f = heap4_push(kf, nf, 0, hs, s)
     size_b = 0
     generated = 1
     if bidirectional:
@@ -253,7 +256,7 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
         mark_b[goal] = opened
         hg = _piecewise_h(float(goal % w), float(goal // w), wpb, progb, remb, True,
                           iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan, balanced)
-        size_b = heap_push(kb, tb, nb, 0, hg, hg, goal)
+        size_b = heap4_push(kb, nb, 0, hg, goal)
         generated += 1
     expanded = 0
     best = np.inf          # μ: cost of the best S–G connection seen so far
@@ -272,13 +275,15 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
         if forward:
             if size_f == 0:
                 break
-            top_f, u, size_f = heap_pop(kf, tf, nf, size_f)
+            top_f = kf[0]
+            u, size_f = heap4_pop(kf, nf, size_f)
             if mark_f[u] == closed:
                 continue
         else:
             if size_b == 0:
                 break
-            top_b, u, size_b = heap_pop(kb, tb, nb, size_b)
+            top_b = kb[0]
+            u, size_b = heap4_pop(kb, nb, size_b)
             if mark_b[u] == closed:
                 continue
         if bidirectional:
@@ -307,7 +312,7 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
             for k in range(nmoves):
                 if not (bits >> k) & 1:
                     continue
-                v = u + moves[k, 1] * w + moves[k, 0]
+                v = u + offs[k]
                 ng = gu + costs[k]
                 if bidirectional and mark_b[v] >= opened:
                     if not exact and mark_b[v] == closed:
@@ -333,7 +338,7 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
                                       balanced)
                     if size_f >= kf.shape[0]:
                         return _EMPTY_PATH, np.inf, expanded, generated, -1, -1, True   # heap full
-                    size_f = heap_push(kf, tf, nf, size_f, ng + hv, hv, v)
+                    size_f = heap4_push(kf, nf, size_f, ng + hv - TIE_EPS * ng, v)
                     generated += 1
             if met:
                 break
@@ -380,7 +385,7 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
                                       balanced)
                     if size_b >= kb.shape[0]:
                         return _EMPTY_PATH, np.inf, expanded, generated, -1, -1, True
-                    size_b = heap_push(kb, tb, nb, size_b, ng + hv, hv, v)
+                    size_b = heap4_push(kb, nb, size_b, ng + hv - TIE_EPS * ng, v)
                     generated += 1
             if met:
                 break
@@ -425,8 +430,8 @@ class _Workspace:
 
     def grow_heaps(self, cap: int) -> None:
         """(Re)allocate both open lists with room for ``cap`` entries each."""
-        self.heap_f = (np.empty(cap, np.float64), np.empty(cap, np.float64), np.empty(cap, np.int64))
-        self.heap_b = (np.empty(cap, np.float64), np.empty(cap, np.float64), np.empty(cap, np.int64))
+        self.heap_f = (np.empty(cap, np.float64), np.empty(cap, np.int32))
+        self.heap_b = (np.empty(cap, np.float64), np.empty(cap, np.int32))
 
     def next_base(self) -> int:
         self.base += 2
