@@ -200,7 +200,7 @@ def _row(text: str) -> np.ndarray:
 def test_jump_points_free_line_gets_one_at_the_midpoint():
     blocked = _row("." * 11)
     sel = select_jump_points(blocked, (0, 0), (10, 0))
-    assert sel.runs == [] and np.isnan(sel.d2) and np.isnan(sel.d3)
+    assert sel.runs.shape == (0, 2) and np.isnan(sel.d2) and np.isnan(sel.d3)
     assert sel.jump_points.tolist() == [[5, 0]]
 
 
@@ -209,12 +209,13 @@ def test_jump_points_fig3_open_and_dense_stretches():
     line = "......." + "##.#.##" + "......"
     blocked = _row(line)
     sel = select_jump_points(blocked, (0, 0), (len(line) - 1, 0))
-    assert sel.runs == [(7, 8), (10, 10), (12, 13)]
-    assert sel.flanks == [((6, 0), (9, 0)), ((9, 0), (11, 0)), ((11, 0), (14, 0))]
+    assert sel.runs.tolist() == [[7, 8], [10, 10], [12, 13]]
+    assert sel.flanks.tolist() == [[[6, 0], [9, 0]], [[9, 0], [11, 0]], [[11, 0], [14, 0]]]
     assert sel.d1 == pytest.approx([3.0, 2.0, 3.0])
     assert sel.d2 == pytest.approx(6.0)          # S to the free cell in front of the first run
     assert sel.d3 == pytest.approx(5.0)          # the free cell behind the last run to G
-    assert [st.open for st in sel.stretches] == [True, False, False, True]
+    assert sel.stretches.tolist() == [[0, 6], [9, 9], [11, 11], [14, 19]]
+    assert sel.spans.tolist() == [7.0, 1.0, 1.0, 6.0] and sel.open.tolist() == [True, False, False, True]
     assert sel.jump_points.tolist() == [[3, 0], [16, 0]]     # midpoints of the two open stretches
 
 

@@ -465,7 +465,7 @@ def _waypoints(points: list[tuple[int, int]], progress: np.ndarray,
     return wp, prog, rem
 
 
-def _progress(cells: list[tuple[int, int]], start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray:
+def _progress(cells, start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray:
     """Projection parameter t of each cell on S→G (0 at S, 1 at G)."""
     d = np.subtract(goal, start).astype(np.float64)
     l2 = float(d @ d)
@@ -484,12 +484,10 @@ def _intervals(s: tuple[int, int], g: tuple[int, int], jumps: list[tuple[int, in
     iv = np.array(pts, np.float64)
     ivt = _progress(pts, s, g)
     iveps = np.full(len(pts) - 1, epsilon)
-    if selection is not None and selection.runs:
-        mids = [(np.add(a, b) / 2.0) for a, b in selection.flanks]
-        t_run = _progress([tuple(m) for m in mids], s, g)
-        for t, d1 in zip(t_run, selection.d1, strict=True):
-            i = int(np.clip(np.searchsorted(ivt, t, side="right") - 1, 0, len(iveps) - 1))
-            iveps[i] = max(iveps[i], epsilon + 0.5 * d1)
+    if selection is not None and len(selection.runs):
+        t_run = _progress(selection.flanks.mean(axis=1), s, g)         # each run's centre on S→G
+        which = np.clip(np.searchsorted(ivt, t_run, side="right") - 1, 0, len(iveps) - 1)
+        np.maximum.at(iveps, which, epsilon + 0.5 * selection.d1)
     return iv, ivt, iveps
 
 
