@@ -51,7 +51,8 @@ def run_map(name: str, count: int, configs: dict, extra: dict) -> dict:
     for label, (method, opts) in configs.items():
         times, nodes, ratio, turns, fails = [], [], [], [], 0
         for sc in scen:
-            r = plan(grid, sc.start, sc.goal, method=method, **opts, **extra.get(method, {}))
+            over = {} if "mode" in opts else extra.get(method, {})     # overrides: fast mode only
+            r = plan(grid, sc.start, sc.goal, method=method, **opts, **over)
             if not r.success:
                 fails += 1
                 continue
