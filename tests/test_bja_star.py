@@ -387,3 +387,42 @@ def test_blocked_or_outside_cells_are_named():
         bja_star(grid, (0, 0), (2, 0))
     with pytest.raises(ValueError, match=r"start \(x=9, y=0\) is outside"):
         bja_star(grid, (9, 0), (0, 0))
+
+
+# ----------------------------------------------------------------------------- robustness
+def test_unreachable_meeting_node_still_meets_where_s_and_g_connect():
+    blocked = np.zeros((21, 41), bool)
+    blocked[6:15, 16:25] = True
+    blocked[10, 20] = False                             # a free cell walled in at the midpoint
+    grid = GridMap.from_array(blocked)
+    for fn in (bja_star, bja_star_2):
+        r = fn(grid, (0, 10), (40, 10))
+        assert r.info["meeting_node"] == (20, 10)       # M is the enclosed cell ...
+        assert r.success                                 # ... and the frontiers meet elsewhere
+        assert validate_path(blocked, r.path, (0, 10), (40, 10)) == (True, "ok")
+        assert (20, 10) not in {tuple(c) for c in r.path.tolist()}
+
+
+def test_open_list_overflow_grows_and_reruns_identically():
+    from planners.search.bja_star import _workspace
+
+    blocked = random_grid(np.random.default_rng(5), 40, 40, 0.2)
+    grid = GridMap.from_array(blocked)
+    s, g = two_free_cells(np.random.default_rng(6), blocked)
+    ref = bja_star(grid, s, g, mode="exact")
+    _workspace(40 * 40).grow_heaps(16)                  # force several overflows
+    again = bja_star(grid, s, g, mode="exact")
+    assert again.success == ref.success
+    assert np.array_equal(again.path, ref.path) and again.expanded == ref.expanded
+    assert len(_workspace(40 * 40).heap_f[0]) > 16
+
+
+@pytest.mark.parametrize("options", [{"weight": 2.0}, {"alternation": "cardinality"},
+                                     {"heuristic": "manhattan"}, {"heuristic": "euclidean"}])
+def test_fast_mode_options_stay_valid_and_change_the_search(den, options):
+    grid, scen = den
+    base = [bja_star(grid, s.start, s.goal) for s in scen]
+    other = [bja_star(grid, s.start, s.goal, **options) for s in scen]
+    for s, r in zip(scen, other, strict=True):
+        assert r.success and validate_path(grid.blocked, r.path, s.start, s.goal) == (True, "ok")
+    assert [r.expanded for r in base] != [r.expanded for r in other]
