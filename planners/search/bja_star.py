@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import time
 import weakref
+from bisect import bisect_right
 from typing import Any
 
 import numpy as np
@@ -450,28 +451,28 @@ def _workspace(n: int) -> _Workspace:
 
 
 # ----------------------------------------------------------------------------- way-points
-def _waypoints(points: list[tuple[int, int]], progress: np.ndarray,
+def _waypoints(points: list[tuple[int, int]], progress: list[float],
                kind: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Way-points of one side (root first, target last; repeats dropped), their progress from that
     side, and the H-cost from each way-point to the target along the way-points."""
     keep = [0] + [i for i in range(1, len(points)) if points[i] != points[i - 1]]
     if len(keep) == 1:
         keep.append(0)
-    wp = np.array([points[i] for i in keep], np.float64)
-    prog = np.array([progress[i] for i in keep], np.float64)
-    rem = np.zeros(len(keep), np.float64)
-    for i in range(len(keep) - 2, -1, -1):
-        rem[i] = rem[i + 1] + _norm(kind, wp[i, 0] - wp[i + 1, 0], wp[i, 1] - wp[i + 1, 1])
-    return wp, prog, rem
+    pts = [points[i] for i in keep]
+    rem = [0.0] * len(pts)
+    for i in range(len(pts) - 2, -1, -1):
+        rem[i] = rem[i + 1] + _norm(kind, float(pts[i][0] - pts[i + 1][0]), float(pts[i][1] - pts[i + 1][1]))
+    return (np.array(pts, np.float64), np.array([progress[i] for i in keep], np.float64),
+            np.array(rem, np.float64))
 
 
-def _progress(cells, start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray:
-    """Projection parameter t of each cell on S→G (0 at S, 1 at G)."""
-    d = np.subtract(goal, start).astype(np.float64)
-    l2 = float(d @ d)
-    if l2 == 0.0:
-        return np.zeros(len(cells))
-    return (np.asarray(cells, np.float64).reshape(-1, 2) - start) @ d / l2
+def _progress(cells, start: tuple[int, int], goal: tuple[int, int]) -> list[float]:
+    """Projection parameter t of each cell on S→G (0 at S, 1 at G); plain Python for a few points."""
+    dx, dy = goal[0] - start[0], goal[1] - start[1]
+    l2 = dx * dx + dy * dy
+    if l2 == 0:
+        return [0.0] * len(cells)
+    return [((x - start[0]) * dx + (y - start[1]) * dy) / l2 for x, y in cells]
 
 
 def _intervals(s: tuple[int, int], g: tuple[int, int], jumps: list[tuple[int, int]],
@@ -481,14 +482,14 @@ def _intervals(s: tuple[int, int], g: tuple[int, int], jumps: list[tuple[int, in
     the interval, so the detour around an obstacle on the line is not penalised while the open
     stretches keep the tight band ε."""
     pts = [s] + [j for j in jumps if j != s and j != g] + [g]
-    iv = np.array(pts, np.float64)
     ivt = _progress(pts, s, g)
-    iveps = np.full(len(pts) - 1, epsilon)
+    iveps = [epsilon] * (len(pts) - 1)
     if selection is not None and len(selection.runs):
-        t_run = _progress(selection.flanks.mean(axis=1), s, g)         # each run's centre on S→G
-        which = np.clip(np.searchsorted(ivt, t_run, side="right") - 1, 0, len(iveps) - 1)
-        np.maximum.at(iveps, which, epsilon + 0.5 * selection.d1)
-    return iv, ivt, iveps
+        mids = [((a[0] + b[0]) / 2, (a[1] + b[1]) / 2) for a, b in selection.flanks.tolist()]
+        for t, d1 in zip(_progress(mids, s, g), selection.d1.tolist(), strict=True):
+            i = min(max(bisect_right(ivt, t) - 1, 0), len(iveps) - 1)   # the run's interval
+            iveps[i] = max(iveps[i], epsilon + 0.5 * d1)
+    return np.array(pts, np.float64), np.array(ivt, np.float64), np.array(iveps, np.float64)
 
 
 # ----------------------------------------------------------------------------- public API
@@ -596,7 +597,7 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     jumps: list[tuple[int, int]] = []
     if opt["jump_points"]:
         selection = select_jump_points(blocked, s, g, int(opt["jump_threshold"]))
-        jumps = [tuple(int(c) for c in j) for j in selection.jump_points]
+        jumps = [(x, y) for x, y in selection.jump_points.tolist()]
     meeting: MeetingNode | None = None
     if bidirectional:
         meeting = find_meeting_node(blocked, s, g, int(opt["meeting_step"]))
@@ -613,7 +614,7 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     fpts = [s, meeting.cell, g] if bidirectional and not exact else [s, g]
     bpts = fpts[::-1]
     wpf, progf, remf = _waypoints(fpts, _progress(fpts, s, g), kind)
-    wpb, progb, remb = _waypoints(bpts, 1.0 - _progress(bpts, s, g), kind)
+    wpb, progb, remb = _waypoints(bpts, [1.0 - t for t in _progress(bpts, s, g)], kind)
     # ... and the piecewise intervals (S, J1, ..., Jk, G) carry the penalty term, each with its band
     iv, ivt, iveps = _intervals(s, g, jumps, selection, float(opt["epsilon"]))
     info["intervals"] = {"points": iv.astype(np.int64), "epsilon": iveps,
