@@ -183,3 +183,24 @@ def test_cli_plan_map_without_endpoints(tmp_path, capsys):
     f.write_text("....\n.#..\n....\n")
     assert main(["plan", "--map", str(f)]) == 2
     assert "no default endpoints" in capsys.readouterr().err
+
+
+def test_plot_smoothing_marks_sharp_corners(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from planners.plotting import plot_paths, plot_smoothing, save_figure
+    from planners.smoothing import smooth_path
+
+    grid = GridMap.from_ascii("....\n....\n....\n.#..")
+    out = smooth_path(grid, np.array([[0, 3], [0, 2], [1, 2]]), max_curvature=0.2)
+    assert out.sharp_corners
+    ax = plot_smoothing(grid, out, (0, 3), (1, 2))
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "corner kept sharp" in labels and any("key" not in lab for lab in labels)
+    ax2 = plot_paths(grid, {"cells": np.array([[0, 3], [0, 2]]), "world": out.path})
+    assert len(ax2.get_lines()) >= 2
+    saved = save_figure(ax.figure, tmp_path / "s.png")
+    assert saved.read_bytes()[:4] == b"\x89PNG"
+    with pytest.raises(ValueError, match="does not exist"):
+        save_figure(ax2.figure, tmp_path / "missing" / "x.png")
