@@ -131,6 +131,22 @@ def main() -> None:
             "cpus": os.cpu_count(), "gymnasium": gym.__version__}
     args.out.write_text(json.dumps({"meta": meta, "results": rows, "profile_us": prof}, indent=2) + "\n")
     print(f"wrote {args.out}")
+    print(markdown(rows, prof))
+
+
+def markdown(rows: list[dict], prof: dict[str, float]) -> str:
+    """The README table."""
+    lines = ["| id | movers | beams | steps/s (no render) | without resets | reset (ms) "
+             "| steps/s (rgb_array) |", "|---|---|---|---|---|---|---|"]
+    by = {(r["id"], r["render"]): r for r in rows}
+    for env_id in bjadwa_env.ENV_IDS:
+        a, b = by[(env_id, "none")], by[(env_id, "rgb_array")]
+        lines.append(f"| `{env_id}` | {a['movers']} | {a['lidar_beams']} | {a['steps_per_s']:,.0f} | "
+                     f"{a['steps_per_s_excluding_resets']:,.0f} | {a['reset_ms']:.1f} | "
+                     f"{b['steps_per_s']:,.0f} |")
+    lines.append("")
+    lines.append("; ".join(f"{k} {v:.1f}" for k, v in prof.items()))
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":
