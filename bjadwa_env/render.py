@@ -54,8 +54,8 @@ class Renderer:
             pg.display.set_caption(type(env).__name__)
             self.clock = pg.time.Clock()
 
-    def _px(self, pts: np.ndarray) -> list[tuple[float, float]]:
-        return [(float(x) * self.scale, float(y) * self.scale) for x, y in np.asarray(pts).reshape(-1, 2)]
+    def _px(self, pts: np.ndarray) -> list[list[float]]:
+        return (np.asarray(pts, dtype=np.float64).reshape(-1, 2) * self.scale).tolist()
 
     def draw(self, env: Any) -> np.ndarray | None:
         pg = self.pg
@@ -100,7 +100,8 @@ class Renderer:
             pg.display.update()
             self.clock.tick(self.fps)
             return None
-        return np.ascontiguousarray(pg.surfarray.pixels3d(canvas).transpose(1, 0, 2))
+        w, h = canvas.get_size()
+        return np.frombuffer(pg.image.tobytes(canvas, "RGB"), dtype=np.uint8).reshape(h, w, 3).copy()
 
     def close(self) -> None:
         if self.window is not None:
