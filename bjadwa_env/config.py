@@ -237,6 +237,9 @@ class EnvConfig(_Validated):
 class OncomingConfig(EnvConfig):
     """Oncoming (paper Fig. 16): a two-lane road, parked obstacles in the ego's lane, oncoming cars."""
 
+    smooth_path: bool = _f(False, "post-process the planned path; off here: the A* path keeps to the ego's "
+                           "lane up to each parked obstacle, while line-of-sight shortcuts would cut "
+                           "diagonally across the oncoming lane")
     resolution: float = _f(0.5, "metres per grid cell", lo=0.05, hi=5.0)
     road_length: float = _f(24.0, "road length (m)", lo=6.0, hi=500.0)
     lane_width: float = _f(1.5, "width of each of the two lanes (m)", lo=0.5, hi=10.0)
