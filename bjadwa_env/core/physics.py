@@ -27,6 +27,10 @@ from bjadwa_env.core.geometry import merge_blocked_cells
 from bjadwa_env.core.traffic import DISC, Traffic
 from planners.grid import GridMap
 
+if not (hasattr(pb, "set_space_bodies") and hasattr(pb.Buffer, "set_float_buf")):   # pragma: no cover
+    raise ImportError("bjadwa_env needs pymunk >= 7.4 (pymunk.batch.set_space_bodies), "
+                      f"found {pymunk.version}")
+
 STATIC, MOVING, EGO = 1, 2, 3
 _CAT_STATIC, _CAT_MOVING, _CAT_EGO = 0b001, 0b010, 0b100
 _SET_FIELDS = pb.BodyFields.ANGLE | pb.BodyFields.POSITION | pb.BodyFields.VELOCITY
