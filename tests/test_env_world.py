@@ -15,7 +15,7 @@ from bjadwa_env.core.physics import World
 from bjadwa_env.core.reference import point_at
 from bjadwa_env.core.traffic import BOX, FLOW, Lanes, Traffic
 from planners.grid import GridMap
-from planners.vehicle import step
+from planners.vehicle import rollout, step
 
 ROOT = Path(__file__).resolve().parents[1]
 IDS = list(bjadwa_env.ENV_IDS)
@@ -33,6 +33,43 @@ def pursuit(u, lookahead: float = 1.0, speed: float = 0.5) -> np.ndarray:
     px, py = point_at(u._path, u._cum, u._s + lookahead)
     alpha = (np.arctan2(py - st[1], px - st[0]) - st[2] + np.pi) % (2 * np.pi) - np.pi
     return u.command_to_action(speed, np.arctan2(2 * u.vehicle.wheelbase * np.sin(alpha), lookahead))
+
+
+def predictive(u, horizon: float = 3.0, margin: float = 0.15) -> np.ndarray:
+    """Pure pursuit whose speed is the fastest of (1, 0.7, 0.4, 0) m/s whose 3 s rollout keeps clear
+    of every mover predicted at constant velocity (speed-only: it never steers around them)."""
+    st = u.ego_state
+    a_pursuit = pursuit(u)
+    delta = u.action_to_command(a_pursuit)[1]
+    steps = int(round(horizon / u.dt))
+    cmds = np.array([[v, delta] for v in (1.0, 0.7, 0.4, 0.0)])
+    traj = rollout(st, cmds, steps, u.vehicle.as_array(), u.dt)
+    m = u.movers
+    pred = m.predict((np.arange(steps) + 1) * u.dt)
+    for i in range(len(cmds)):
+        d = np.hypot(traj[i, :, None, 0] - pred[:, :, 0], traj[i, :, None, 1] - pred[:, :, 1])
+        if np.all(d > m.radii[None] + u.vehicle.radius + margin):
+            return u.command_to_action(*cmds[i])
+    return u.command_to_action(0.0, delta)
+
+
+@pytest.mark.parametrize("env_id", ["bjadwa/Oncoming-v0", "bjadwa/Crossing-v0"])
+def test_road_scenes_are_solvable_by_waiting(env_id):
+    """With the default traffic a driver that only waits (constant-velocity prediction) succeeds; in
+    Oncoming it has to stop for the oncoming cars at least once (the paper's behaviour)."""
+    env = gym.make(env_id)
+    u = env.unwrapped
+    for seed in range(3):
+        env.reset(seed=seed)
+        speeds = []
+        while True:
+            _, _, te, tr, info = env.step(predictive(u))
+            speeds.append(u.ego_state[3])
+            if te or tr:
+                break
+        assert info["is_success"], info
+        if env_id == "bjadwa/Oncoming-v0":
+            assert min(speeds[20:]) < 0.05   # stopped and waited after setting off
 
 
 @pytest.mark.parametrize("seed", range(5))
