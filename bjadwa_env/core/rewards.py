@@ -18,9 +18,9 @@ def reward_terms(w: RewardConfig, gained: float, reached: bool, collided: bool, 
                  max_dv: float, max_ddelta: float) -> dict[str, float]:
     """Each weighted term of one step's reward (sum them for the reward)."""
     return {
-        "progress": w.progress * gained,
-        "goal": w.goal if reached else 0.0,
-        "collision": w.collision if collided else 0.0,
-        "time": w.time,
-        "comfort": w.comfort_accel * (dv / max_dv) ** 2 + w.comfort_steer * (ddelta / max_ddelta) ** 2,
+        "progress": float(w.progress * gained),
+        "goal": float(w.goal) if reached else 0.0,
+        "collision": float(w.collision) if collided else 0.0,
+        "time": float(w.time),
+        "comfort": float(w.comfort_accel * (dv / max_dv) ** 2 + w.comfort_steer * (ddelta / max_ddelta) ** 2),
     }
