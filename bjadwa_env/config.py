@@ -280,7 +280,8 @@ class GridMapConfig(EnvConfig):
                         choices=("random", "builtin"))
     min_goal_distance: float = _f(8.0, "random start and goal at least this far apart (m, straight line)",
                                   lo=0.0)
-    movers: int = _f(10, "number of movers", lo=0, hi=256)
+    movers: int = _f(10, "number of movers (fewer if the map has no room for more patrol lines: see "
+                     "info['n_movers'])", lo=0, hi=256)
     mover_speed: tuple[float, float] = _f((0.2, 0.6), "desired-speed range of the movers (m/s)", lo=0.0,
                                           lo_open=True)
     mover_radius: float = _f(0.3, "radius of a (disc) mover (m)", lo=0.0, lo_open=True)

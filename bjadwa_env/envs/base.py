@@ -66,6 +66,8 @@ class BjadwaEnv(gym.Env):
         cfg = self.config
         self.vehicle = cfg.vehicle.params()
         self.dt = float(cfg.dt)
+        # frames are one control period apart (RecordVideo and human mode play them in real time)
+        self.metadata = {**type(self).metadata, "render_fps": max(1, round(1.0 / self.dt))}
         self._limits = self.vehicle.as_array()
         self.action_type = ContinuousAction(cfg.vehicle)
         self.action_space = self.action_type.space
