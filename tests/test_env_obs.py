@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from bjadwa_env.core.reference import point_at
+from planners import METHODS, validate_path
 
 
 def _ego_frame(u, p):
@@ -78,6 +79,19 @@ def test_any_planner_gives_the_reference_path(planner):
     ref.reset(seed=0)
     length = np.sum(np.hypot(*np.diff(path, axis=0).T))
     assert length == pytest.approx(np.sum(np.hypot(*np.diff(ref.unwrapped.reference_path, axis=0).T)))
+
+
+@pytest.mark.parametrize("planner", sorted(METHODS))
+def test_every_registered_planner_gives_a_free_path(planner):
+    env = gym.make("bjadwa/Mixed-v0", config={"planner": planner, "smooth_path": False})
+    env.reset(seed=0)
+    u = env.unwrapped
+    path = u.reference_path
+    cells = u.grid.world_to_cell(path).astype(np.int64)
+    ok, reason = validate_path(u.grid.blocked, cells)
+    assert ok, reason
+    np.testing.assert_allclose(path[0], u.ego_state[:2])
+    np.testing.assert_allclose(path[-1], u.goal)
 
 
 def test_smoothing_shortens_and_keeps_clear():
