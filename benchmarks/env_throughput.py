@@ -113,6 +113,7 @@ def main() -> None:
     ap.add_argument("--render-steps", type=int, default=1_000)
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "env_throughput.json")
     args = ap.parse_args()
+    load_before = os.getloadavg()[0]   # the machine is shared: record how busy it was
     rows = []
     for env_id in bjadwa_env.ENV_IDS:
         for render in (False, True):
@@ -128,7 +129,8 @@ def main() -> None:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     meta = {"python": platform.python_version(), "machine": platform.machine(),
             "processor": platform.processor(),
-            "cpus": os.cpu_count(), "gymnasium": gym.__version__}
+            "cpus": os.cpu_count(), "gymnasium": gym.__version__,
+            "load_average_1min_before": load_before, "load_average_1min_after": os.getloadavg()[0]}
     args.out.write_text(json.dumps({"meta": meta, "results": rows, "profile_us": prof}, indent=2) + "\n")
     print(f"wrote {args.out}")
     print(markdown(rows, prof))
