@@ -218,7 +218,9 @@ class TrafficConfig(_Validated):
 class EnvConfig(_Validated):
     """Keys every scenario shares."""
 
-    dt: float = _f(0.1, "control period (s); one pymunk step per control step", lo=0.0, lo_open=True, hi=1.0)
+    dt: float = _f(0.1, "control period (s)", lo=0.0, lo_open=True, hi=1.0)
+    physics_substeps: int = _f(1, "pymunk steps per control step, the ego's contacts checked after each (a "
+                               "swept test for fast bodies; 1 is exact at the default speeds)", lo=1, hi=50)
     planner: str = _f("astar", "global planner for the reference path (any planners.METHODS name)",
                       choices=tuple(METHODS))
     plan_inflation: float = _f(0.4, "plan on the grid inflated by this radius (m; ~ the car's circumscribing "

@@ -136,6 +136,23 @@ def test_static_collision_while_moving():
     assert info["clearance_static"] == 0.0
 
 
+def test_physics_substeps_catch_a_fast_car_tunnelling_through_a_wall():
+    """At 25 m/s the car moves 2.5 m per 0.1 s step: one contact check per step misses the 1 m wall
+    around the map, the swept check (physics_substeps) catches it."""
+    cfg = {"map": str(ROOT / "data/movingai/mapf/empty-8-8.map"), "movers": 0,
+           "vehicle": {"max_speed": 25.0, "max_accel": 1000.0}}
+    result = {}
+    for substeps in (1, 20):
+        env = gym.make("bjadwa/GridMap-v0", config={**cfg, "physics_substeps": substeps})
+        env.reset(seed=0)
+        u = env.unwrapped
+        u._state[:] = [6.9, 4.5, 0.0, 0.0, 0.0]    # nose 0.75 m before the wall at x = 8 m, heading +x
+        _, _, te, _, info = env.step(u.command_to_action(25.0, 0.0))
+        result[substeps] = (info["collision"], te, u.ego_state[0])
+    assert result[1][0] == "none" and result[1][2] - 0.35 > 9.0    # jumped clean over the wall
+    assert result[20][0] == "static" and result[20][1]
+
+
 def _stop_in_main_road(yield_to_ego: bool, seed: int):
     """Drive the ego up the Crossing side road into the +x lane and stop there."""
     env = gym.make("bjadwa/Crossing-v0", max_episode_steps=2000,

@@ -112,6 +112,24 @@ class World:
         got = np.frombuffer(self._get_buf.float_buf())
         _read_positions(got, self.mover_rows, traffic.active, traffic.pos)
 
+    def advance(self, ego_from: np.ndarray, ego_to: np.ndarray, traffic: Traffic, dt: float,
+                substeps: int) -> tuple[bool, bool]:
+        """``substeps`` pymunk steps of ``dt / substeps``, the ego posed along its straight motion
+        from ``ego_from`` to ``ego_to`` (the bicycle step moves it on a straight chord), contacts
+        checked after each: a swept collision test for fast bodies. Returns what
+        :meth:`ego_contacts` returns, accumulated."""
+        hit_static = hit_moving = False
+        pose = ego_to.copy()
+        dphi = (ego_to[2] - ego_from[2] + np.pi) % (2.0 * np.pi) - np.pi
+        for k in range(1, substeps + 1):
+            f = k / substeps
+            pose[:2] = ego_from[:2] + f * (ego_to[:2] - ego_from[:2])
+            pose[2] = ego_from[2] + f * dphi
+            self.step(ego_to if k == substeps else pose, traffic, dt / substeps)
+            if not (hit_static or hit_moving):
+                hit_static, hit_moving = self.ego_contacts()
+        return hit_static, hit_moving
+
     def sync(self, ego_state: np.ndarray, traffic: Traffic) -> None:
         """Pose every body without advancing time (at reset). Uses the body properties, which update
         the bodies' transforms at once (a batch write only takes effect for queries after a step)."""

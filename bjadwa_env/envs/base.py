@@ -187,10 +187,16 @@ class BjadwaEnv(gym.Env):
         self.traffic.update(state, self.vehicle.radius, self.dt)
         if self.traffic.spawned.any():
             self._draw_spawns(self.traffic.spawned)
-        step_state(state, v_cmd, d_cmd, self._limits, self.dt, state)
-        self._world.step(state, self.traffic, self.dt)
+        substeps = self.config.physics_substeps
+        if substeps == 1:
+            step_state(state, v_cmd, d_cmd, self._limits, self.dt, state)
+            self._world.step(state, self.traffic, self.dt)
+            hit_static, hit_moving = self._world.ego_contacts()
+        else:
+            before = state.copy()
+            step_state(state, v_cmd, d_cmd, self._limits, self.dt, state)
+            hit_static, hit_moving = self._world.advance(before, state, self.traffic, self.dt, substeps)
         self._t += 1
-        hit_static, hit_moving = self._world.ego_contacts()
         s, lat, tan = project(self._path, self._cum, state[0], state[1], self._s, PROJECTION_WINDOW)
         self._s, self._lat, self._tan = s, lat, tan
         gained = max(0.0, s - self._s_max)
