@@ -15,9 +15,9 @@ index                 feature                                                   
 6+2K … 5+2K+N         lidar ranges / lidar_range, ray k at heading + 2πk/N            [0, 1]
 ====================  =============================================================  ==========
 
-``*`` saturates at ±1 (clipped) beyond its scale. The ego frame is x forward, y to the left of the
-heading (world y axis rotated; the world's y axis points down the printed map, so "left" is the
-+y side in world terms).
+``*`` saturates at ±1 (clipped) beyond its scale. The ego frame is the world frame rotated by the
+heading φ: x forward, y along the heading turned by +90° (for a car heading +x, ego y is world +y,
+which is *down* the printed map, whose row 0 is at the top).
 
 ``"dict"`` — ``{"state": <the flat Box>, "movers": Box(-1, 1, (5·K_m,))}``: the K_m = ``movers``
 nearest active movers, nearest first, row-major (5 values per mover, 1-D so that
