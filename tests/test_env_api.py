@@ -194,3 +194,25 @@ def test_classic_control_docstrings(cls):
     for section in ("## Description", "## Action Space", "## Observation Space", "## Rewards",
                     "## Starting State", "## Episode End", "## Arguments", "## Version History"):
         assert section in cls.__doc__, f"{cls.__name__} lacks {section}"
+
+
+@pytest.mark.parametrize("env_id, config", [
+    ("bjadwa/Mixed-v0", {"observation": {"lidar_beams": 0, "path_points": 0}}),
+    ("bjadwa/Mixed-v0", {"observation": {"type": "dict", "movers": 0}, "movers": 0}),
+    ("bjadwa/Mixed-v0", {"vehicle": {"min_speed": -0.5}, "smooth_path": False, "map": "map5"}),
+    ("bjadwa/Oncoming-v0", {"resolution": 0.25, "parked_obstacles": 4, "road_length": 40.0}),
+    ("bjadwa/Oncoming-v0", {"parked_obstacles": 0, "max_oncoming": 8, "traffic": {"yield_to_ego": True}}),
+    ("bjadwa/Crossing-v0", {"size": 12.0, "lane_width": 1.0, "dt": 0.05}),
+    ("bjadwa/GridMap-v0", {"map": "map4", "resolution": 0.5, "movers": 30, "min_goal_distance": 2.0}),
+])
+def test_edge_configs_run_inside_their_spaces(env_id, config):
+    env = gym.make(env_id, config=config)
+    space = env.observation_space
+    obs, _ = env.reset(seed=0)
+    assert space.contains(obs)
+    for a in np.random.default_rng(0).uniform(-1, 1, (400, 2)).astype(np.float32):
+        obs, r, te, tr, info = env.step(a)
+        assert space.contains(obs) and np.isfinite(r)
+        if te or tr:
+            obs, _ = env.reset()
+            assert space.contains(obs)
