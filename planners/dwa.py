@@ -1,0 +1,669 @@
+"""Dynamic Window Approach: the paper's improved DWA (§2.2.2–2.2.4, Eq. 9–13) and the classic
+DWA of Fox, Burgard & Thrun (1997), the "A* + DWA" baseline.
+
+One control step:
+
+1. **Dynamic window.** From the current speed ``v₀`` and steering angle ``δ₀``, the commands the
+   bicycle model can reach within ``window_time`` seconds at its acceleration and steering-rate
+   limits, clipped to the speed and steering-angle limits:
+   ``v ∈ [v₀ − a_max·T_w, v₀ + a_max·T_w] ∩ [v_min, v_max]``,
+   ``δ ∈ [δ₀ − δ̇_max·T_w, δ₀ + δ̇_max·T_w] ∩ [−δ_max, δ_max]``, sampled ``n_speed × n_steer``.
+2. **Rollouts.** Each constant command is rolled out for ``horizon`` seconds at ``dt`` with
+   :func:`planners.vehicle.step_state` (the function the env steps the ego with), followed by a
+   braking tail (command ``v = 0``, same steering) until the car stands still. All samples are
+   rolled out, checked and scored in one compiled pass (:func:`_evaluate`).
+3. **Admissibility.** The car is covered by ``n_ego_discs`` discs along its length. A rollout is
+   inadmissible if any disc, at any instant of the rollout *or of its braking tail*, comes within
+   ``safety_margin`` of a static obstacle (cells of the grid, outside the map counts as blocked;
+   exact disc-to-square distance near obstacles, the grid's distance transform farther away) or of
+   a moving obstacle **predicted at the same future instant** with constant velocity
+   (``p(t) = p₀ + v·t``; each mover is covered by discs along its footprint). "Cannot stop before
+   the nearest obstacle" is exactly a collision in the braking tail.
+4. **Scoring** (improved DWA, every term in [0, 1]):
+
+   * ``V = tanh(v_c / v_max) / tanh(1)`` — speed, Eq. 9, ``v_c`` the rollout's mean speed,
+     normalised so full speed scores 1;
+   * ``θ = 1 − |θ_t − θ_p| / θ_max`` (clipped at 0) — path heading, Eq. 10, ``θ_t`` the heading at
+     the end of the rollout and ``θ_p`` the reference path's tangent at the point of the path
+     nearest the rollout's end;
+   * ``A = 1 − |θ_t − θ_g| / π`` — goal direction, Eq. 11, ``θ_g`` the bearing from the rollout's
+     end to its local goal: the point ``lookahead`` metres further along the reference path than
+     the rollout end's projection (a pure-pursuit target per rollout, so a fast rollout is never
+     punished for overtaking a look-ahead point fixed ahead of the car);
+   * ``S = 1 − exp(−d_min² / 2σ_s²)`` — safety, Eq. 12 (read as its text says: low near
+     obstacles), ``d_min`` the smallest gap between the car's discs and any obstacle, static or
+     moving, along the rollout;
+   * ``G = α·A + μ·S + λ·V + η·θ`` — Eq. 13. The paper's common factor σ cannot change the argmax,
+     so its adaptive role is played by a **weight shift with local obstacle density** ρ ∈ [0, 1]
+     (the fraction of the disc of radius ``density_radius`` around the car covered by blocked
+     cells and movers): ``μ_eff = μ·(1 + κ·ρ)`` and ``λ_eff = λ·(1 − κ_v·ρ)``, with
+     ``κ = density_gain`` and ``κ_v = min(density_gain, 1)`` — denser surroundings mean more
+     weight on safety and less on speed (:meth:`ImprovedDWAConfig.effective_weights`).
+
+   The classic DWA scores ``G = α·heading + β·dist + γ·velocity`` with each term divided by its
+   maximum over the admissible samples (Fox et al.'s normalisation): heading = ``1 − |θ_t − θ_g|/π``,
+   dist = the rollout's smallest gap capped at ``clearance_cap``, velocity = commanded speed. It
+   knows no motion model: moving obstacles are seen as static at their current positions (what a
+   range sensor shows), or not at all with ``movers_as_static=False``.
+5. **Choice.** The admissible sample with the highest ``G`` (the first on ties). If none is
+   admissible, the DWA brakes (command ``v = 0``, current steering): the stop-and-wait behaviour
+   of the paper's oncoming-car scenario. Replanning around a blocker is the fusion's job
+   (:mod:`planners.fusion`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+from numba import njit
+
+from planners.grid import GridMap
+from planners.obstacles import MovingObstacles
+from planners.vehicle import VehicleParams, step_state
+
+MODE_IMPROVED, MODE_CLASSIC = 0, 1
+_TANH1 = math.tanh(1.0)
+_HALF_DIAG = 0.5 * math.sqrt(2.0)
+
+
+# ---------------------------------------------------------------------------------------- configs
+def _check_config(cfg: object) -> None:
+    """Validate every field of a DWA config dataclass, naming the offending key."""
+    name = type(cfg).__name__
+    for f in fields(cfg):  # type: ignore[arg-type]
+        val = getattr(cfg, f.name)
+        if isinstance(val, bool):
+            continue
+        if not np.isfinite(val):
+            raise ValueError(f"{name}.{f.name} must be finite, got {val}")
+    pos = ("horizon", "dt", "window_time")
+    nonneg = ("safety_margin",)
+    for key in pos:
+        if getattr(cfg, key) <= 0:
+            raise ValueError(f"{name}.{key} must be > 0, got {getattr(cfg, key)}")
+    for key in nonneg:
+        if getattr(cfg, key) < 0:
+            raise ValueError(f"{name}.{key} must be >= 0, got {getattr(cfg, key)}")
+    for key in ("n_speed", "n_steer", "n_ego_discs"):
+        val = getattr(cfg, key)
+        if int(val) != val or val < 1:
+            raise ValueError(f"{name}.{key} must be a positive integer, got {val}")
+    if cfg.horizon < cfg.dt:  # type: ignore[attr-defined]
+        raise ValueError(f"{name}.horizon ({cfg.horizon}) must be >= dt ({cfg.dt})")  # type: ignore
+
+
+@dataclass(frozen=True)
+class DWAConfig:
+    """What both DWAs share: sampling, horizon and the admissibility test.
+
+    ``n_speed × n_steer`` commands are sampled over the dynamic window (reachable within
+    ``window_time`` s), each rolled out ``horizon`` s at ``dt`` plus a braking tail; a rollout whose
+    car discs come within ``safety_margin`` m of an obstacle is inadmissible.
+    """
+
+    n_speed: int = 11
+    n_steer: int = 21
+    horizon: float = 2.0
+    dt: float = 0.1
+    window_time: float = 0.5
+    safety_margin: float = 0.05
+    n_ego_discs: int = 2
+
+    def __post_init__(self) -> None:
+        _check_config(self)
+
+    @property
+    def steps(self) -> int:
+        return int(round(self.horizon / self.dt))
+
+
+@dataclass(frozen=True)
+class ImprovedDWAConfig(DWAConfig):
+    """The paper's improved DWA (Eq. 9–13).
+
+    Weights: ``alpha`` goal direction A (Eq. 11), ``mu`` safety S (Eq. 12), ``lam`` speed V (Eq. 9),
+    ``eta`` path heading θ (Eq. 10). ``lookahead`` (m) places each rollout's local goal along the
+    path beyond the rollout's end (Eq. 11). ``sigma_s`` is the perception range of Eq. 12 (m), ``theta_max``
+    the heading deviation of Eq. 10 that scores 0 (rad). The adaptive σ of Eq. 13 is the weight
+    shift with local density ρ (radius ``density_radius`` m, gain ``density_gain``):
+    ``μ_eff = μ(1 + κρ)``, ``λ_eff = λ(1 − min(κ, 1)ρ)``.
+    """
+
+    alpha: float = 0.6
+    mu: float = 0.5
+    lam: float = 0.6
+    eta: float = 0.4
+    sigma_s: float = 0.35
+    theta_max: float = math.pi / 2
+    density_radius: float = 2.0
+    density_gain: float = 1.0
+    lookahead: float = 1.0
+    predict_movers: bool = True
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for key in ("alpha", "lam", "eta"):
+            val = getattr(self, key)
+            if not 0.0 <= val <= 1.0:
+                raise ValueError(f"ImprovedDWAConfig.{key} must be in [0, 1] (paper §2.2.4), got {val}")
+        if self.mu < 0:
+            raise ValueError(f"ImprovedDWAConfig.mu must be >= 0 (paper §2.2.4), got {self.mu}")
+        for key in ("sigma_s", "theta_max", "density_radius", "lookahead"):
+            if getattr(self, key) <= 0:
+                raise ValueError(f"ImprovedDWAConfig.{key} must be > 0, got {getattr(self, key)}")
+        if self.density_gain < 0:
+            raise ValueError(f"ImprovedDWAConfig.density_gain must be >= 0, got {self.density_gain}")
+
+    def effective_weights(self, density: float) -> np.ndarray:
+        """``(α, μ_eff, λ_eff, η)`` at local obstacle density ``density`` ∈ [0, 1] (adaptive σ, Eq. 13)."""
+        rho = min(max(float(density), 0.0), 1.0)
+        mu = self.mu * (1.0 + self.density_gain * rho)
+        lam = self.lam * (1.0 - min(self.density_gain, 1.0) * rho)
+        return np.array([self.alpha, mu, lam, self.eta], dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class ClassicDWAConfig(DWAConfig):
+    """Fox, Burgard & Thrun (1997): ``G = α·heading + β·dist + γ·velocity``, fixed weights (the
+    paper's values α = 2, β = 0.2, γ = 0.2), terms normalised over the admissible samples; ``dist``
+    capped at ``clearance_cap`` m. Movers are seen frozen at their current positions
+    (``movers_as_static=True``) or ignored."""
+
+    heading_weight: float = 2.0
+    clearance_weight: float = 0.2
+    velocity_weight: float = 0.2
+    clearance_cap: float = 2.0
+    movers_as_static: bool = True
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for key in ("heading_weight", "clearance_weight", "velocity_weight"):
+            if getattr(self, key) < 0:
+                raise ValueError(f"ClassicDWAConfig.{key} must be >= 0, got {getattr(self, key)}")
+        if self.clearance_cap <= 0:
+            raise ValueError(f"ClassicDWAConfig.clearance_cap must be > 0, got {self.clearance_cap}")
+
+
+# ---------------------------------------------------------------------------------------- result
+@dataclass
+class DWAResult:
+    """One control step's outcome.
+
+    ``command`` is the chosen ``(v, δ)``; ``best`` its sample index (``-1`` when nothing was
+    admissible and the DWA brakes). Per sample: ``commands (n, 2)``, ``trajectories (n, steps, 5)``
+    (the commanded part of each rollout), ``admissible (n,)``, ``scores (n,)`` (``-inf`` when
+    inadmissible), ``terms (n, 4)`` — improved: A, S, V, θ; classic: heading, dist, velocity, 0 —
+    and ``clearance (n,)`` the smallest gap to any obstacle along the rollout (m, negative = overlap).
+    ``density`` is the local obstacle density ρ and ``weights`` the weights used.
+    """
+
+    command: tuple[float, float]
+    best: int
+    commands: np.ndarray
+    trajectories: np.ndarray
+    admissible: np.ndarray
+    scores: np.ndarray
+    terms: np.ndarray
+    clearance: np.ndarray
+    density: float
+    weights: np.ndarray
+
+    @property
+    def braking(self) -> bool:
+        """True when no rollout was admissible (stop and wait)."""
+        return self.best < 0
+
+
+# ---------------------------------------------------------------------------------------- kernels
+@njit(cache=True)
+def _wrap(a: float) -> float:
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+@njit(cache=True)
+def _point_at(path: np.ndarray, cum: np.ndarray, s: float) -> tuple[float, float]:
+    """The polyline's point at arc length ``s`` (clipped to its ends)."""
+    n = path.shape[0]
+    if s <= 0.0 or n == 1:
+        return path[0, 0], path[0, 1]
+    for p in range(n - 1):
+        if cum[p + 1] >= s:
+            seg = cum[p + 1] - cum[p]
+            u = (s - cum[p]) / seg if seg > 0.0 else 0.0
+            return (path[p, 0] + u * (path[p + 1, 0] - path[p, 0]),
+                    path[p, 1] + u * (path[p + 1, 1] - path[p, 1]))
+    return path[n - 1, 0], path[n - 1, 1]
+
+
+@njit(cache=True)
+def static_distance(blocked: np.ndarray, res: float, clearance: np.ndarray, px: float, py: float,
+                    near: float) -> tuple[float, float]:
+    """Distance (m) from the point ``(px, py)`` to the nearest blocked cell (outside the map counts as
+    blocked; negative inside one) and a rigorous lower bound of it.
+
+    Exact (point-to-square) when the lower bound is below ``near``; beyond it the bilinear
+    interpolation of the distance transform minus half a cell, with the rigorous bound (the cell
+    centre's ``clearance`` minus the point's offset and half a cell diagonal) beside it."""
+    h, w = blocked.shape
+    cx = int(np.floor(px / res))
+    cy = int(np.floor(py / res))
+    if cx < 0 or cy < 0 or cx >= w or cy >= h or blocked[cy, cx]:
+        return -1.0, -1.0
+    ccx = (cx + 0.5) * res
+    ccy = (cy + 0.5) * res
+    lower = clearance[cy, cx] - np.hypot(px - ccx, py - ccy) - _HALF_DIAG * res
+    if lower > near:
+        # far field: bilinear distance transform minus half a cell (smooth, for the S term)
+        fx = min(max(px / res - 0.5, 0.0), w - 1.0)
+        fy = min(max(py / res - 0.5, 0.0), h - 1.0)
+        ix = min(int(fx), w - 2) if w > 1 else 0
+        iy = min(int(fy), h - 2) if h > 1 else 0
+        ux = fx - ix if w > 1 else 0.0
+        uy = fy - iy if h > 1 else 0.0
+        jx = ix + 1 if w > 1 else ix
+        jy = iy + 1 if h > 1 else iy
+        c00, c10 = clearance[iy, ix], clearance[iy, jx]
+        c01, c11 = clearance[jy, ix], clearance[jy, jx]
+        bil = (1 - uy) * ((1 - ux) * c00 + ux * c10) + uy * ((1 - ux) * c01 + ux * c11)
+        return max(bil - 0.5 * res, lower), lower
+    rc = int(np.ceil(near / res)) + 1
+    best2 = np.inf
+    for yy in range(cy - rc, cy + rc + 1):
+        for xx in range(cx - rc, cx + rc + 1):
+            if 0 <= xx < w and 0 <= yy < h and not blocked[yy, xx]:
+                continue
+            dx = max(xx * res - px, 0.0, px - (xx + 1) * res)
+            dy = max(yy * res - py, 0.0, py - (yy + 1) * res)
+            d2 = dx * dx + dy * dy
+            if d2 < best2:
+                best2 = d2
+    best = np.sqrt(best2)
+    if best > near:
+        return max(lower, near), max(lower, near)
+    return best, best
+
+
+@njit(cache=True)
+def local_density(blocked: np.ndarray, res: float, x: float, y: float, radius: float,
+                  mpos: np.ndarray, mrad: np.ndarray) -> float:
+    """Fraction ρ ∈ [0, 1] of the disc of ``radius`` around ``(x, y)`` covered by blocked cells
+    (outside the map counts as blocked) and moving discs — the density that drives the adaptive σ."""
+    h, w = blocked.shape
+    rc = int(np.ceil(radius / res))
+    cx = int(np.floor(x / res))
+    cy = int(np.floor(y / res))
+    total = 0
+    occ = 0
+    r2 = radius * radius
+    for yy in range(cy - rc, cy + rc + 1):
+        for xx in range(cx - rc, cx + rc + 1):
+            dx = (xx + 0.5) * res - x
+            dy = (yy + 0.5) * res - y
+            if dx * dx + dy * dy > r2:
+                continue
+            total += 1
+            if xx < 0 or yy < 0 or xx >= w or yy >= h or blocked[yy, xx]:
+                occ += 1
+    area = max(total, 1) * res * res
+    mover_area = 0.0
+    for m in range(mpos.shape[0]):
+        if np.hypot(mpos[m, 0] - x, mpos[m, 1] - y) < radius + mrad[m]:
+            mover_area += np.pi * mrad[m] * mrad[m]
+    return min(1.0, occ / max(total, 1) + mover_area / area)
+
+
+@njit(cache=True)
+def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clearance,
+              disc_offsets, disc_radius, margin, mpos, mvel, mrad, predict_movers,
+              path, target, goal, weights, params, mode, traj, terms, gap, admissible, scores):
+    """Roll out, check and score every command in one pass (see the module docstring).
+
+    ``params = (sigma_s, theta_max, clearance_cap, v_max, near, far, lookahead)``: static distances
+    are exact below ``near`` and need not be looked up while provably beyond ``far`` (both centre
+    distances). ``goal = (x, y, radius)``: a rollout that comes within ``radius`` of the final goal
+    has arrived (the episode ends there), so nothing after that instant is checked or scored.
+    Fills ``traj``, ``terms``, ``gap``, ``admissible`` and ``scores``; returns the best admissible
+    index or -1.
+    """
+    n = commands.shape[0]
+    nd = disc_offsets.shape[0]
+    nm = mpos.shape[0]
+    sigma_s, theta_max, cap, vmax = params[0], params[1], params[2], params[3]
+    near, far, lookahead = params[4], params[5], params[6]
+    reach = disc_radius + np.abs(disc_offsets).max() + margin
+    # relevant[k, m]: mover m can come within `cap` of the car at step k (the car moves at most
+    # v_max·t from where it is), so far movers cost nothing in the inner loop
+    nk = steps + tail_steps
+    relevant = np.zeros((nk, nm), np.bool_)
+    for m in range(nm):
+        for k in range(nk):
+            t = (k + 1) * dt
+            qx = mpos[m, 0] + (mvel[m, 0] * t if predict_movers else 0.0)
+            qy = mpos[m, 1] + (mvel[m, 1] * t if predict_movers else 0.0)
+            d0 = np.hypot(qx - state[0], qy - state[1])
+            relevant[k, m] = d0 - mrad[m] - reach <= vmax * t + cap
+    cur = np.empty(5)
+    budget = np.empty(nd)
+    npath = path.shape[0]
+    cum = np.zeros(npath)
+    for p in range(1, npath):
+        cum[p] = cum[p - 1] + np.hypot(path[p, 0] - path[p - 1, 0], path[p, 1] - path[p - 1, 1])
+    kappa = np.tan(limits[4]) / limits[0]
+    for i in range(n):
+        cur[:] = state
+        ok = True
+        dmin = np.inf
+        vsum = 0.0
+        budget[:] = -1.0
+        arrived = steps
+        for k in range(steps + tail_steps):
+            if goal[2] > 0.0 and np.hypot(cur[0] - goal[0], cur[1] - goal[1]) <= goal[2] and k > 0:
+                arrived = min(k, steps)
+                for q in range(k, steps):
+                    traj[i, q, :] = cur
+                break
+            if k < steps:
+                step_state(cur, commands[i, 0], commands[i, 1], limits, dt, cur)
+                traj[i, k, :] = cur
+                vsum += cur[3]
+            else:
+                if cur[3] == 0.0:
+                    break
+                step_state(cur, 0.0, commands[i, 1], limits, dt, cur)   # braking tail
+            t = (k + 1) * dt
+            c = np.cos(cur[2])
+            s = np.sin(cur[2])
+            travel = abs(cur[3]) * dt
+            for j in range(nd):
+                px = cur[0] + disc_offsets[j] * c
+                py = cur[1] + disc_offsets[j] * s
+                # static gap; skipped while a rigorous lower bound keeps the disc beyond `far`
+                budget[j] -= travel * (1.0 + abs(disc_offsets[j]) * kappa)
+                if budget[j] > 0.0:
+                    d = far + budget[j] - disc_radius
+                else:
+                    val, low = static_distance(blocked, res, clearance, px, py, near)
+                    budget[j] = low - far
+                    d = val - disc_radius
+                # moving obstacles at the same future instant t (constant velocity)
+                for m in range(nm):
+                    if not relevant[k, m]:
+                        continue
+                    if predict_movers:
+                        qx = mpos[m, 0] + mvel[m, 0] * t - px
+                        qy = mpos[m, 1] + mvel[m, 1] * t - py
+                    else:
+                        qx = mpos[m, 0] - px
+                        qy = mpos[m, 1] - py
+                    thr = d + mrad[m] + disc_radius
+                    d2 = qx * qx + qy * qy
+                    if thr <= 0.0 or d2 < thr * thr:
+                        dm = np.sqrt(d2) - mrad[m] - disc_radius
+                        if dm < d:
+                            d = dm
+                if d < margin:
+                    ok = False
+                if k < steps and d < dmin:
+                    dmin = d
+            if not ok:
+                break
+        admissible[i] = ok
+        gap[i] = dmin
+        if not ok:
+            scores[i] = -np.inf
+            for q in range(4):
+                terms[i, q] = 0.0
+            continue
+        ex = traj[i, steps - 1, 0]
+        ey = traj[i, steps - 1, 1]
+        eth = traj[i, steps - 1, 2]
+        if mode == MODE_IMPROVED:
+            v_c = vsum / arrived
+            v_term = np.tanh(v_c / vmax) / _TANH1                  # Eq. 9
+            s_term = 1.0 - np.exp(-dmin * dmin / (2.0 * sigma_s * sigma_s))   # Eq. 12
+            if dmin <= 0.0:
+                s_term = 0.0
+            # the rollout's end projected onto the reference path: θ_p is the path's tangent there
+            # (Eq. 10) and the local goal lies `lookahead` further along the path (Eq. 11)
+            best_d2 = np.inf
+            tang = eth
+            s_end = 0.0
+            for p in range(npath - 1):
+                ax, ay = path[p, 0], path[p, 1]
+                sx, sy = path[p + 1, 0] - ax, path[p + 1, 1] - ay
+                l2 = sx * sx + sy * sy
+                if l2 <= 0.0:
+                    continue
+                u = ((ex - ax) * sx + (ey - ay) * sy) / l2
+                u = min(max(u, 0.0), 1.0)
+                qx = ax + u * sx - ex
+                qy = ay + u * sy - ey
+                d2 = qx * qx + qy * qy
+                if d2 < best_d2:
+                    best_d2 = d2
+                    tang = np.arctan2(sy, sx)
+                    s_end = cum[p] + u * (cum[p + 1] - cum[p])
+            gx, gy = _point_at(path, cum, s_end + lookahead)
+            bearing = np.arctan2(gy - ey, gx - ex)
+            a_term = 1.0 - abs(_wrap(eth - bearing)) / np.pi          # Eq. 11
+            th_term = max(0.0, 1.0 - abs(_wrap(eth - tang)) / theta_max)     # Eq. 10
+            if arrived < steps:     # reached the goal: perfectly aligned by definition
+                a_term = 1.0
+                th_term = 1.0
+            terms[i, 0] = a_term
+            terms[i, 1] = s_term
+            terms[i, 2] = v_term
+            terms[i, 3] = th_term
+        else:
+            bearing = np.arctan2(target[1] - ey, target[0] - ex)
+            terms[i, 0] = 1.0 - abs(_wrap(eth - bearing)) / np.pi    # Fox's heading
+            if arrived < steps:
+                terms[i, 0] = 1.0
+            terms[i, 1] = min(max(dmin, 0.0), cap)
+            terms[i, 2] = commands[i, 0]
+            terms[i, 3] = 0.0
+    # combine: Eq. 13 (improved) or Fox's normalised sum (classic)
+    norm = np.ones(4)
+    if mode == MODE_CLASSIC:
+        for q in range(3):
+            mx = 0.0
+            for i in range(n):
+                if admissible[i] and terms[i, q] > mx:
+                    mx = terms[i, q]
+            norm[q] = mx if mx > 0.0 else 1.0
+    best = -1
+    best_score = -np.inf
+    for i in range(n):
+        if not admissible[i]:
+            continue
+        g = 0.0
+        for q in range(4):
+            g += weights[q] * terms[i, q] / norm[q]
+        scores[i] = g
+        if g > best_score:
+            best_score = g
+            best = i
+    return best
+
+
+# ---------------------------------------------------------------------------------------- helpers
+def ego_discs(vehicle: VehicleParams, n: int) -> tuple[np.ndarray, float]:
+    """Offsets along the heading (m) and common radius of ``n`` discs covering the car's rectangle."""
+    hl, hw = 0.5 * vehicle.length, 0.5 * vehicle.width
+    seg = hl / n
+    offsets = -hl + seg * (2 * np.arange(n) + 1)
+    return offsets.astype(np.float64), float(np.hypot(seg, hw))
+
+
+def mover_discs(movers: MovingObstacles | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Cover each mover by discs: ``(positions (K, 2), velocities (K, 2), radii (K,))``.
+
+    A mover with a rectangular footprint (``half_extents`` > 0) gets ``ceil(hl / hw)`` discs along
+    its heading, each of radius ``hypot(hl / k, hw)``; otherwise one disc of its radius.
+    """
+    if movers is None or len(movers) == 0:
+        return np.empty((0, 2)), np.empty((0, 2)), np.empty(0)
+    hl = movers.half_extents[:, 0]
+    hw = movers.half_extents[:, 1]
+    rect = (hl > 0) & (hw > 0)
+    if not rect.any():
+        return movers.positions, movers.velocities, movers.radii
+    counts = np.where(rect, np.ceil(np.where(rect, hl / np.maximum(hw, 1e-9), 1.0)), 1).astype(np.int64)
+    counts = np.minimum(counts, 4)
+    idx = np.repeat(np.arange(len(movers)), counts)
+    j = np.concatenate([np.arange(c) for c in counts])
+    k = counts[idx].astype(np.float64)
+    seg = np.where(rect[idx], hl[idx] / k, 0.0)
+    off = np.where(rect[idx], -hl[idx] + seg * (2 * j + 1), 0.0)
+    head = movers.headings[idx]
+    pos = movers.positions[idx] + off[:, None] * np.stack([np.cos(head), np.sin(head)], axis=1)
+    rad = np.where(rect[idx], np.hypot(seg, hw[idx]), movers.radii[idx])
+    return pos, movers.velocities[idx], rad
+
+
+class _DWABase:
+    """Shared machinery: window sampling, the compiled rollout pass, braking fallback."""
+
+    mode: int = MODE_IMPROVED
+
+    def __init__(self, vehicle: VehicleParams | None = None, config: DWAConfig | None = None) -> None:
+        self.vehicle = vehicle or VehicleParams()
+        self.config = config or self._default_config()
+        self._limits = self.vehicle.as_array()
+        self._offsets, self._disc_radius = ego_discs(self.vehicle, self.config.n_ego_discs)
+        steps_to_stop = self.vehicle.max_speed / (self.vehicle.max_accel * self.config.dt)
+        self._tail = int(np.ceil(steps_to_stop)) + 1
+        n = self.config.n_speed * self.config.n_steer
+        steps = self.config.steps
+        self._traj = np.empty((n, steps, 5))
+        self._terms = np.empty((n, 4))
+        self._gap = np.empty(n)
+        self._adm = np.empty(n, np.bool_)
+        self._scores = np.empty(n)
+
+    @staticmethod
+    def _default_config() -> DWAConfig:
+        raise NotImplementedError
+
+    @property
+    def n_samples(self) -> int:
+        return self.config.n_speed * self.config.n_steer
+
+    def window(self, state: np.ndarray) -> np.ndarray:
+        """The ``(n_speed·n_steer, 2)`` commands of the dynamic window around ``state``'s (v, δ)."""
+        veh, cfg = self.vehicle, self.config
+        v0, d0 = float(state[3]), float(state[4])
+        v_lo = max(veh.min_speed, v0 - veh.max_accel * cfg.window_time)
+        v_hi = min(veh.max_speed, v0 + veh.max_accel * cfg.window_time)
+        d_lo = max(-veh.max_steer, d0 - veh.max_steer_rate * cfg.window_time)
+        d_hi = min(veh.max_steer, d0 + veh.max_steer_rate * cfg.window_time)
+        vs = np.linspace(v_lo, v_hi, cfg.n_speed)
+        ds = np.linspace(d_lo, d_hi, cfg.n_steer)
+        cmd = np.empty((vs.size * ds.size, 2))
+        cmd[:, 0] = np.repeat(vs, ds.size)
+        cmd[:, 1] = np.tile(ds, vs.size)
+        return cmd
+
+    def _weights_params(self, density: float) -> tuple[np.ndarray, np.ndarray, bool]:
+        raise NotImplementedError
+
+    def control(self, state: np.ndarray, grid: GridMap, target: np.ndarray,
+                path: np.ndarray | None = None, movers: MovingObstacles | None = None,
+                goal: np.ndarray | None = None, goal_radius: float = 0.0) -> DWAResult:
+        """Choose the command for one control step.
+
+        ``state`` is the car's ``(x, y, φ, v, δ)``; ``target`` the look-ahead point (m) beyond the
+        rollouts (the classic DWA's goal; the end of ``path`` when ``path`` is omitted); ``path``
+        ``(M, 2)`` the stretch of the reference path ahead of the car (θ_p of Eq. 10 and the local
+        goals of Eq. 11; ``None`` → the segment car → target); ``movers`` the moving obstacles now;
+        ``goal``/``goal_radius``: the final goal, where rollouts count as arrived.
+        """
+        state = np.ascontiguousarray(state, dtype=np.float64).reshape(5)
+        target = np.ascontiguousarray(target, dtype=np.float64).reshape(2)
+        if not (np.all(np.isfinite(state)) and np.all(np.isfinite(target))):
+            raise ValueError("DWA.control: state and target must be finite")
+        if path is None or len(path) < 2:
+            path = np.stack([state[:2], target])
+        path = np.ascontiguousarray(path, dtype=np.float64).reshape(-1, 2)
+        mpos, mvel, mrad = mover_discs(movers)
+        density = local_density(grid.blocked, grid.resolution, state[0], state[1],
+                                getattr(self.config, "density_radius", 2.0), mpos, mrad)
+        weights, params, predict = self._weights_params(density)
+        if not predict:
+            mvel = np.zeros_like(mvel)
+        goal3 = np.zeros(3)
+        if goal is not None and goal_radius > 0:
+            goal3[:2] = np.asarray(goal, dtype=np.float64).reshape(2)
+            goal3[2] = goal_radius
+        commands = self.window(state)
+        best = _evaluate(state, commands, self.config.steps, self._tail, self._limits, self.config.dt,
+                         grid.blocked, float(grid.resolution), grid.clearance, self._offsets,
+                         self._disc_radius, float(self.config.safety_margin),
+                         np.ascontiguousarray(mpos), np.ascontiguousarray(mvel),
+                         np.ascontiguousarray(mrad), predict, path, target, goal3, weights, params,
+                         self.mode, self._traj, self._terms, self._gap, self._adm, self._scores)
+        if best >= 0:
+            command = (float(commands[best, 0]), float(commands[best, 1]))
+        else:   # nothing admissible: brake and wait
+            command = (max(self.vehicle.min_speed, 0.0), float(state[4]))
+        return DWAResult(command, int(best), commands, self._traj.copy(), self._adm.copy(),
+                         self._scores.copy(), self._terms.copy(), self._gap.copy(), float(density),
+                         weights)
+
+
+class ImprovedDWA(_DWABase):
+    """The paper's improved DWA (Eq. 9–13, terms V, θ, A, S; adaptive σ as a density weight shift)
+    with moving obstacles predicted at the rollouts' future instants. See the module docstring."""
+
+    mode = MODE_IMPROVED
+    config: ImprovedDWAConfig
+
+    @staticmethod
+    def _default_config() -> ImprovedDWAConfig:
+        return ImprovedDWAConfig()
+
+    def __init__(self, vehicle: VehicleParams | None = None, config: ImprovedDWAConfig | None = None):
+        if config is not None and not isinstance(config, ImprovedDWAConfig):
+            raise ValueError(f"ImprovedDWA needs an ImprovedDWAConfig, got {type(config).__name__}")
+        super().__init__(vehicle, config)
+
+    def _weights_params(self, density: float) -> tuple[np.ndarray, np.ndarray, bool]:
+        cfg = self.config
+        near = self._disc_radius + cfg.safety_margin + 0.25
+        far = max(near, self._disc_radius + 4.0 * cfg.sigma_s)    # S(4σ) > 0.9996: saturated
+        params = np.array([cfg.sigma_s, cfg.theta_max, 3.0 * cfg.sigma_s, self.vehicle.max_speed, near,
+                           far, cfg.lookahead])
+        return cfg.effective_weights(density), params, cfg.predict_movers
+
+
+class ClassicDWA(_DWABase):
+    """Fox, Burgard & Thrun (1997): heading + clearance + velocity, fixed weights, no motion model
+    for movers (seen frozen where they are now). The paper's "A* + DWA" baseline."""
+
+    mode = MODE_CLASSIC
+    config: ClassicDWAConfig
+
+    @staticmethod
+    def _default_config() -> ClassicDWAConfig:
+        return ClassicDWAConfig()
+
+    def __init__(self, vehicle: VehicleParams | None = None, config: ClassicDWAConfig | None = None):
+        if config is not None and not isinstance(config, ClassicDWAConfig):
+            raise ValueError(f"ClassicDWA needs a ClassicDWAConfig, got {type(config).__name__}")
+        super().__init__(vehicle, config)
+
+    def control(self, state, grid, target, path=None, movers=None, goal=None,  # noqa: D102
+                goal_radius=0.0) -> DWAResult:
+        if not self.config.movers_as_static:
+            movers = None
+        return super().control(state, grid, target, path, movers, goal, goal_radius)
+
+    def _weights_params(self, density: float) -> tuple[np.ndarray, np.ndarray, bool]:
+        cfg = self.config
+        near = self._disc_radius + cfg.safety_margin + 0.25
+        far = max(near, self._disc_radius + cfg.clearance_cap)    # dist term capped there
+        params = np.array([1.0, 1.0, cfg.clearance_cap, self.vehicle.max_speed, near, far, 0.0])
+        weights = np.array([cfg.heading_weight, cfg.clearance_weight, cfg.velocity_weight, 0.0])
+        return weights, params, False
