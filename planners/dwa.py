@@ -131,14 +131,14 @@ class ImprovedDWAConfig(DWAConfig):
     ``μ_eff = μ(1 + κρ)``, ``λ_eff = λ(1 − min(κ, 1)ρ)``.
     """
 
-    alpha: float = 0.6
-    mu: float = 0.5
-    lam: float = 0.6
+    alpha: float = 1.0
+    mu: float = 0.25
+    lam: float = 0.8
     eta: float = 0.4
-    sigma_s: float = 0.35
+    sigma_s: float = 0.3
     theta_max: float = math.pi / 2
     density_radius: float = 2.0
-    density_gain: float = 1.0
+    density_gain: float = 0.5
     lookahead: float = 1.0
     predict_movers: bool = True
 
@@ -196,7 +196,9 @@ class DWAResult:
     (the commanded part of each rollout), ``admissible (n,)``, ``scores (n,)`` (``-inf`` when
     inadmissible), ``terms (n, 4)`` — improved: A, S, V, θ; classic: heading, dist, velocity, 0 —
     and ``clearance (n,)`` the smallest gap to any obstacle along the rollout (m, negative = overlap).
-    ``density`` is the local obstacle density ρ and ``weights`` the weights used.
+    ``density`` is the local obstacle density ρ and ``weights`` the weights used; ``ttc (n,)`` the
+    time of each rollout's first violation (``inf`` if admissible) and ``chosen`` the index of the
+    command actually returned (the braking sample or an evasive one when ``best == -1``).
     """
 
     command: tuple[float, float]
@@ -209,6 +211,8 @@ class DWAResult:
     clearance: np.ndarray
     density: float
     weights: np.ndarray
+    ttc: np.ndarray
+    chosen: int
 
     @property
     def braking(self) -> bool:
@@ -254,35 +258,35 @@ def static_distance(blocked: np.ndarray, res: float, clearance: np.ndarray, px: 
     ccx = (cx + 0.5) * res
     ccy = (cy + 0.5) * res
     lower = clearance[cy, cx] - np.hypot(px - ccx, py - ccy) - _HALF_DIAG * res
-    if lower > near:
-        # far field: bilinear distance transform minus half a cell (smooth, for the S term)
-        fx = min(max(px / res - 0.5, 0.0), w - 1.0)
-        fy = min(max(py / res - 0.5, 0.0), h - 1.0)
-        ix = min(int(fx), w - 2) if w > 1 else 0
-        iy = min(int(fy), h - 2) if h > 1 else 0
-        ux = fx - ix if w > 1 else 0.0
-        uy = fy - iy if h > 1 else 0.0
-        jx = ix + 1 if w > 1 else ix
-        jy = iy + 1 if h > 1 else iy
-        c00, c10 = clearance[iy, ix], clearance[iy, jx]
-        c01, c11 = clearance[jy, ix], clearance[jy, jx]
-        bil = (1 - uy) * ((1 - ux) * c00 + ux * c10) + uy * ((1 - ux) * c01 + ux * c11)
-        return max(bil - 0.5 * res, lower), lower
-    rc = int(np.ceil(near / res)) + 1
-    best2 = np.inf
-    for yy in range(cy - rc, cy + rc + 1):
-        for xx in range(cx - rc, cx + rc + 1):
-            if 0 <= xx < w and 0 <= yy < h and not blocked[yy, xx]:
-                continue
-            dx = max(xx * res - px, 0.0, px - (xx + 1) * res)
-            dy = max(yy * res - py, 0.0, py - (yy + 1) * res)
-            d2 = dx * dx + dy * dy
-            if d2 < best2:
-                best2 = d2
-    best = np.sqrt(best2)
-    if best > near:
-        return max(lower, near), max(lower, near)
-    return best, best
+    if lower <= near:
+        rc = int(np.ceil(near / res)) + 1
+        best2 = np.inf
+        for yy in range(cy - rc, cy + rc + 1):
+            for xx in range(cx - rc, cx + rc + 1):
+                if 0 <= xx < w and 0 <= yy < h and not blocked[yy, xx]:
+                    continue
+                dx = max(xx * res - px, 0.0, px - (xx + 1) * res)
+                dy = max(yy * res - py, 0.0, py - (yy + 1) * res)
+                d2 = dx * dx + dy * dy
+                if d2 < best2:
+                    best2 = d2
+        best = np.sqrt(best2)
+        if best <= near:
+            return best, best
+        lower = near           # nothing within `near`: the true distance exceeds it
+    # far field: bilinear distance transform minus half a cell (smooth, for the S term)
+    fx = min(max(px / res - 0.5, 0.0), w - 1.0)
+    fy = min(max(py / res - 0.5, 0.0), h - 1.0)
+    ix = min(int(fx), w - 2) if w > 1 else 0
+    iy = min(int(fy), h - 2) if h > 1 else 0
+    ux = fx - ix if w > 1 else 0.0
+    uy = fy - iy if h > 1 else 0.0
+    jx = ix + 1 if w > 1 else ix
+    jy = iy + 1 if h > 1 else iy
+    c00, c10 = clearance[iy, ix], clearance[iy, jx]
+    c01, c11 = clearance[jy, ix], clearance[jy, jx]
+    bil = (1 - uy) * ((1 - ux) * c00 + ux * c10) + uy * ((1 - ux) * c01 + ux * c11)
+    return max(bil - 0.5 * res, lower), lower
 
 
 @njit(cache=True)
@@ -317,15 +321,15 @@ def local_density(blocked: np.ndarray, res: float, x: float, y: float, radius: f
 @njit(cache=True)
 def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clearance,
               disc_offsets, disc_radius, margin, mpos, mvel, mrad, predict_movers,
-              path, target, goal, weights, params, mode, traj, terms, gap, admissible, scores):
+              path, target, goal, weights, params, mode, traj, terms, gap, admissible, scores, ttc):
     """Roll out, check and score every command in one pass (see the module docstring).
 
     ``params = (sigma_s, theta_max, clearance_cap, v_max, near, far, lookahead)``: static distances
     are exact below ``near`` and need not be looked up while provably beyond ``far`` (both centre
     distances). ``goal = (x, y, radius)``: a rollout that comes within ``radius`` of the final goal
     has arrived (the episode ends there), so nothing after that instant is checked or scored.
-    Fills ``traj``, ``terms``, ``gap``, ``admissible`` and ``scores``; returns the best admissible
-    index or -1.
+    Fills ``traj``, ``terms``, ``gap``, ``admissible``, ``scores`` and ``ttc`` (time of each rollout's
+    first violation, ``inf`` if none); returns the best admissible index or -1.
     """
     n = commands.shape[0]
     nd = disc_offsets.shape[0]
@@ -354,6 +358,7 @@ def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clea
     for i in range(n):
         cur[:] = state
         ok = True
+        ttc[i] = np.inf
         dmin = np.inf
         vsum = 0.0
         budget[:] = -1.0
@@ -403,8 +408,9 @@ def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clea
                         dm = np.sqrt(d2) - mrad[m] - disc_radius
                         if dm < d:
                             d = dm
-                if d < margin:
+                if d < margin and ok:
                     ok = False
+                    ttc[i] = t
                 if k < steps and d < dmin:
                     dmin = d
             if not ok:
@@ -535,13 +541,14 @@ class _DWABase:
         self._offsets, self._disc_radius = ego_discs(self.vehicle, self.config.n_ego_discs)
         steps_to_stop = self.vehicle.max_speed / (self.vehicle.max_accel * self.config.dt)
         self._tail = int(np.ceil(steps_to_stop)) + 1
-        n = self.config.n_speed * self.config.n_steer
+        n = self.config.n_speed * self.config.n_steer + 1
         steps = self.config.steps
         self._traj = np.empty((n, steps, 5))
         self._terms = np.empty((n, 4))
         self._gap = np.empty(n)
         self._adm = np.empty(n, np.bool_)
         self._scores = np.empty(n)
+        self._ttc = np.empty(n)
 
     @staticmethod
     def _default_config() -> DWAConfig:
@@ -549,10 +556,12 @@ class _DWABase:
 
     @property
     def n_samples(self) -> int:
-        return self.config.n_speed * self.config.n_steer
+        """Commands evaluated per step: the window's ``n_speed × n_steer`` plus the braking command."""
+        return self.config.n_speed * self.config.n_steer + 1
 
     def window(self, state: np.ndarray) -> np.ndarray:
-        """The ``(n_speed·n_steer, 2)`` commands of the dynamic window around ``state``'s (v, δ)."""
+        """The commands of the dynamic window around ``state``'s (v, δ): ``n_speed × n_steer`` samples,
+        then the braking command ``(0, δ₀)`` (index ``-1``)."""
         veh, cfg = self.vehicle, self.config
         v0, d0 = float(state[3]), float(state[4])
         v_lo = max(veh.min_speed, v0 - veh.max_accel * cfg.window_time)
@@ -561,10 +570,15 @@ class _DWABase:
         d_hi = min(veh.max_steer, d0 + veh.max_steer_rate * cfg.window_time)
         vs = np.linspace(v_lo, v_hi, cfg.n_speed)
         ds = np.linspace(d_lo, d_hi, cfg.n_steer)
-        cmd = np.empty((vs.size * ds.size, 2))
-        cmd[:, 0] = np.repeat(vs, ds.size)
-        cmd[:, 1] = np.tile(ds, vs.size)
+        cmd = np.empty((vs.size * ds.size + 1, 2))
+        cmd[:-1, 0] = np.repeat(vs, ds.size)
+        cmd[:-1, 1] = np.tile(ds, vs.size)
+        cmd[-1] = (self._stop_speed, d0)
         return cmd
+
+    @property
+    def _stop_speed(self) -> float:
+        return min(max(self.vehicle.min_speed, 0.0), self.vehicle.max_speed)
 
     def _weights_params(self, density: float) -> tuple[np.ndarray, np.ndarray, bool]:
         raise NotImplementedError
@@ -603,14 +617,26 @@ class _DWABase:
                          self._disc_radius, float(self.config.safety_margin),
                          np.ascontiguousarray(mpos), np.ascontiguousarray(mvel),
                          np.ascontiguousarray(mrad), predict, path, target, goal3, weights, params,
-                         self.mode, self._traj, self._terms, self._gap, self._adm, self._scores)
-        if best >= 0:
-            command = (float(commands[best, 0]), float(commands[best, 1]))
-        else:   # nothing admissible: brake and wait
-            command = (max(self.vehicle.min_speed, 0.0), float(state[4]))
+                         self.mode, self._traj, self._terms, self._gap, self._adm, self._scores,
+                         self._ttc)
+        chosen = best
+        if best < 0:
+            chosen = self._fallback()
+        command = (float(commands[chosen, 0]), float(commands[chosen, 1]))
         return DWAResult(command, int(best), commands, self._traj.copy(), self._adm.copy(),
                          self._scores.copy(), self._terms.copy(), self._gap.copy(), float(density),
-                         weights)
+                         weights, self._ttc.copy(), int(chosen))
+
+    def _fallback(self) -> int:
+        """Nothing admissible: brake and wait (the braking sample, index ``-1``) — unless a mover is
+        predicted to run into the braking car sooner than into some other rollout; then evade along
+        the rollout whose first violation comes latest (the first such sample on ties)."""
+        ttc = self._ttc
+        brake = len(ttc) - 1
+        latest = ttc.max()
+        if ttc[brake] >= latest - 1e-9:
+            return brake
+        return int(np.flatnonzero(ttc >= latest - 1e-9)[0])
 
 
 class ImprovedDWA(_DWABase):
@@ -631,7 +657,7 @@ class ImprovedDWA(_DWABase):
 
     def _weights_params(self, density: float) -> tuple[np.ndarray, np.ndarray, bool]:
         cfg = self.config
-        near = self._disc_radius + cfg.safety_margin + 0.25
+        near = self._disc_radius + cfg.safety_margin + max(0.25, cfg.sigma_s)    # exact below
         far = max(near, self._disc_radius + 4.0 * cfg.sigma_s)    # S(4σ) > 0.9996: saturated
         params = np.array([cfg.sigma_s, cfg.theta_max, 3.0 * cfg.sigma_s, self.vehicle.max_speed, near,
                            far, cfg.lookahead])
