@@ -157,7 +157,8 @@ class ClassicPolicy(PlannerPolicy):
     def __init__(self, env: Any, dwa_config: ClassicDWAConfig | None = None,
                  fusion: dict[str, Any] | None = None, show_rollouts: bool = False) -> None:
         self.dwa_config = dwa_config or ClassicDWAConfig()
-        self.fusion = {"global_method": "astar", "smoothing": False, **(fusion or {})}
+        self.fusion = {"global_method": "astar", "smoothing": False, "conflict_check": False,
+                       **(fusion or {})}
         super().__init__(env, show_rollouts)
 
     def make_planner(self, u: Any) -> BJADWAPlanner:

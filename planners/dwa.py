@@ -17,8 +17,13 @@ One control step:
    ``safety_margin`` of a static obstacle (cells of the grid, outside the map counts as blocked;
    exact disc-to-square distance near obstacles, the grid's distance transform farther away) or of
    a moving obstacle **predicted at the same future instant** with constant velocity
-   (``p(t) = p₀ + v·t``; each mover is covered by discs along its footprint). "Cannot stop before
-   the nearest obstacle" is exactly a collision in the braking tail.
+   (``p(t) = p₀ + v·t``; each mover is covered by discs along its footprint), for which the margin
+   is ``safety_margin + mover_margin + mover_margin_growth·t`` (the prediction grows uncertain).
+   "Cannot stop before the nearest obstacle" is exactly a collision in the braking tail; a stop
+   line from the fusion's gap acceptance (``stop_at``) is respected the same way (the tail must
+   end before it). The improved DWA also asks
+   that the car can *rest* where the tail ends for ``rest_horizon`` s without a predicted mover
+   running into it (a stopped car in a mover's way is hit, even if not at fault).
 4. **Scoring** (improved DWA, every term in [0, 1]):
 
    * ``V = tanh(v_c / v_max) / tanh(1)`` — speed, Eq. 9, ``v_c`` the rollout's mean speed,
@@ -46,8 +51,10 @@ One control step:
    knows no motion model: moving obstacles are seen as static at their current positions (what a
    range sensor shows), or not at all with ``movers_as_static=False``.
 5. **Choice.** The admissible sample with the highest ``G`` (the first on ties). If none is
-   admissible, the DWA brakes (command ``v = 0``, current steering): the stop-and-wait behaviour
-   of the paper's oncoming-car scenario. Replanning around a blocker is the fusion's job
+   admissible, the DWA brakes (the extra braking sample ``(0, δ₀)``): the stop-and-wait behaviour
+   of the paper's oncoming-car scenario — unless a mover is predicted to run into the braking car
+   sooner than into some other rollout, in which case it evades along the rollout whose first
+   violation comes latest. Replanning around a blocker is the fusion's job
    (:mod:`planners.fusion`).
 """
 
@@ -79,7 +86,7 @@ def _check_config(cfg: object) -> None:
         if not np.isfinite(val):
             raise ValueError(f"{name}.{f.name} must be finite, got {val}")
     pos = ("horizon", "dt", "window_time")
-    nonneg = ("safety_margin",)
+    nonneg = ("safety_margin", "mover_margin")
     for key in pos:
         if getattr(cfg, key) <= 0:
             raise ValueError(f"{name}.{key} must be > 0, got {getattr(cfg, key)}")
@@ -100,7 +107,8 @@ class DWAConfig:
 
     ``n_speed × n_steer`` commands are sampled over the dynamic window (reachable within
     ``window_time`` s), each rolled out ``horizon`` s at ``dt`` plus a braking tail; a rollout whose
-    car discs come within ``safety_margin`` m of an obstacle is inadmissible.
+    car discs come within ``safety_margin`` m of a static obstacle, or within ``safety_margin +
+    mover_margin`` m of a moving one, is inadmissible.
     """
 
     n_speed: int = 11
@@ -109,6 +117,7 @@ class DWAConfig:
     dt: float = 0.1
     window_time: float = 0.5
     safety_margin: float = 0.05
+    mover_margin: float = 0.1
     n_ego_discs: int = 2
 
     def __post_init__(self) -> None:
@@ -125,7 +134,11 @@ class ImprovedDWAConfig(DWAConfig):
 
     Weights: ``alpha`` goal direction A (Eq. 11), ``mu`` safety S (Eq. 12), ``lam`` speed V (Eq. 9),
     ``eta`` path heading θ (Eq. 10). ``lookahead`` (m) places each rollout's local goal along the
-    path beyond the rollout's end (Eq. 11). ``sigma_s`` is the perception range of Eq. 12 (m), ``theta_max``
+    path beyond the rollout's end (Eq. 11). ``mover_margin_growth`` (m/s) widens the margin kept from
+    a predicted mover by this much per second of prediction (its future is uncertain);
+    ``rest_horizon`` (s): where a rollout's braking tail ends, the car must be able to stand that
+    long without a predicted mover reaching it (never stop in a mover's way). ``sigma_s`` is the
+    perception range of Eq. 12 (m), ``theta_max``
     the heading deviation of Eq. 10 that scores 0 (rad). The adaptive σ of Eq. 13 is the weight
     shift with local density ρ (radius ``density_radius`` m, gain ``density_gain``):
     ``μ_eff = μ(1 + κρ)``, ``λ_eff = λ(1 − min(κ, 1)ρ)``.
@@ -140,6 +153,8 @@ class ImprovedDWAConfig(DWAConfig):
     density_radius: float = 2.0
     density_gain: float = 0.5
     lookahead: float = 1.0
+    mover_margin_growth: float = 0.03
+    rest_horizon: float = 3.0
     predict_movers: bool = True
 
     def __post_init__(self) -> None:
@@ -153,8 +168,9 @@ class ImprovedDWAConfig(DWAConfig):
         for key in ("sigma_s", "theta_max", "density_radius", "lookahead"):
             if getattr(self, key) <= 0:
                 raise ValueError(f"ImprovedDWAConfig.{key} must be > 0, got {getattr(self, key)}")
-        if self.density_gain < 0:
-            raise ValueError(f"ImprovedDWAConfig.density_gain must be >= 0, got {self.density_gain}")
+        for key in ("density_gain", "mover_margin_growth", "rest_horizon"):
+            if getattr(self, key) < 0:
+                raise ValueError(f"ImprovedDWAConfig.{key} must be >= 0, got {getattr(self, key)}")
 
     def effective_weights(self, density: float) -> np.ndarray:
         """``(α, μ_eff, λ_eff, η)`` at local obstacle density ``density`` ∈ [0, 1] (adaptive σ, Eq. 13)."""
@@ -242,6 +258,31 @@ def _point_at(path: np.ndarray, cum: np.ndarray, s: float) -> tuple[float, float
 
 
 @njit(cache=True)
+def _project(path: np.ndarray, cum: np.ndarray, x: float, y: float, default_tangent: float
+             ) -> tuple[float, float]:
+    """Arc length and tangent heading of the point of the polyline nearest ``(x, y)``."""
+    best_d2 = np.inf
+    tang = default_tangent
+    s_at = 0.0
+    for p in range(path.shape[0] - 1):
+        ax, ay = path[p, 0], path[p, 1]
+        sx, sy = path[p + 1, 0] - ax, path[p + 1, 1] - ay
+        l2 = sx * sx + sy * sy
+        if l2 <= 0.0:
+            continue
+        u = ((x - ax) * sx + (y - ay) * sy) / l2
+        u = min(max(u, 0.0), 1.0)
+        qx = ax + u * sx - x
+        qy = ay + u * sy - y
+        d2 = qx * qx + qy * qy
+        if d2 < best_d2:
+            best_d2 = d2
+            tang = np.arctan2(sy, sx)
+            s_at = cum[p] + u * (cum[p + 1] - cum[p])
+    return s_at, tang
+
+
+@njit(cache=True)
 def static_distance(blocked: np.ndarray, res: float, clearance: np.ndarray, px: float, py: float,
                     near: float) -> tuple[float, float]:
     """Distance (m) from the point ``(px, py)`` to the nearest blocked cell (outside the map counts as
@@ -259,10 +300,9 @@ def static_distance(blocked: np.ndarray, res: float, clearance: np.ndarray, px: 
     ccy = (cy + 0.5) * res
     lower = clearance[cy, cx] - np.hypot(px - ccx, py - ccy) - _HALF_DIAG * res
     if lower <= near:
-        rc = int(np.ceil(near / res)) + 1
         best2 = np.inf
-        for yy in range(cy - rc, cy + rc + 1):
-            for xx in range(cx - rc, cx + rc + 1):
+        for yy in range(int(np.floor((py - near) / res)), int(np.floor((py + near) / res)) + 1):
+            for xx in range(int(np.floor((px - near) / res)), int(np.floor((px + near) / res)) + 1):
                 if 0 <= xx < w and 0 <= yy < h and not blocked[yy, xx]:
                     continue
                 dx = max(xx * res - px, 0.0, px - (xx + 1) * res)
@@ -324,10 +364,14 @@ def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clea
               path, target, goal, weights, params, mode, traj, terms, gap, admissible, scores, ttc):
     """Roll out, check and score every command in one pass (see the module docstring).
 
-    ``params = (sigma_s, theta_max, clearance_cap, v_max, near, far, lookahead)``: static distances
+    ``params = (sigma_s, theta_max, clearance_cap, v_max, near, far, lookahead, mover_margin,
+    mover_margin_growth, rest_horizon, s_stop)``: static distances
     are exact below ``near`` and need not be looked up while provably beyond ``far`` (both centre
     distances). ``goal = (x, y, radius)``: a rollout that comes within ``radius`` of the final goal
     has arrived (the episode ends there), so nothing after that instant is checked or scored.
+    ``s_stop >= 0`` is a stop line (arc length along ``path``): a rollout whose braking tail ends
+    beyond it is inadmissible. ``rest_horizon > 0``: the car must also be able to rest where the
+    braking tail ends for that long without a predicted mover reaching it.
     Fills ``traj``, ``terms``, ``gap``, ``admissible``, ``scores`` and ``ttc`` (time of each rollout's
     first violation, ``inf`` if none); returns the best admissible index or -1.
     """
@@ -336,6 +380,9 @@ def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clea
     nm = mpos.shape[0]
     sigma_s, theta_max, cap, vmax = params[0], params[1], params[2], params[3]
     near, far, lookahead = params[4], params[5], params[6]
+    mover_margin, mover_growth, rest_horizon, s_stop = params[7], params[8], params[9], params[10]
+    if not predict_movers:
+        rest_horizon = 0.0
     reach = disc_radius + np.abs(disc_offsets).max() + margin
     # relevant[k, m]: mover m can come within `cap` of the car at step k (the car moves at most
     # v_max·t from where it is), so far movers cost nothing in the inner loop
@@ -347,7 +394,7 @@ def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clea
             qx = mpos[m, 0] + (mvel[m, 0] * t if predict_movers else 0.0)
             qy = mpos[m, 1] + (mvel[m, 1] * t if predict_movers else 0.0)
             d0 = np.hypot(qx - state[0], qy - state[1])
-            relevant[k, m] = d0 - mrad[m] - reach <= vmax * t + cap
+            relevant[k, m] = d0 - mrad[m] - reach - mover_margin - mover_growth * t <= vmax * t + cap
     cur = np.empty(5)
     budget = np.empty(nd)
     npath = path.shape[0]
@@ -402,10 +449,13 @@ def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clea
                     else:
                         qx = mpos[m, 0] - px
                         qy = mpos[m, 1] - py
-                    thr = d + mrad[m] + disc_radius
+                    # the mover's extra margin grows with the prediction time (its future is
+                    # uncertain); the gap is reported net of it, so S sees it too
+                    grow = mover_margin + mover_growth * t
+                    thr = d + mrad[m] + disc_radius + grow
                     d2 = qx * qx + qy * qy
                     if thr <= 0.0 or d2 < thr * thr:
-                        dm = np.sqrt(d2) - mrad[m] - disc_radius
+                        dm = np.sqrt(d2) - mrad[m] - disc_radius - grow
                         if dm < d:
                             d = dm
                 if d < margin and ok:
@@ -415,6 +465,34 @@ def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clea
                     dmin = d
             if not ok:
                 break
+        # resting safely: where the braking tail ends, no predicted mover may reach the car within
+        # `rest_horizon` s (closest approach of a constant-velocity mover to the resting discs)
+        if ok and rest_horizon > 0.0 and nm > 0 and arrived == steps:
+            t0 = (steps + tail_steps) * dt
+            c = np.cos(cur[2])
+            s = np.sin(cur[2])
+            for j in range(nd):
+                px = cur[0] + disc_offsets[j] * c
+                py = cur[1] + disc_offsets[j] * s
+                for m in range(nm):
+                    rx = mpos[m, 0] + mvel[m, 0] * t0 - px
+                    ry = mpos[m, 1] + mvel[m, 1] * t0 - py
+                    vv = mvel[m, 0] * mvel[m, 0] + mvel[m, 1] * mvel[m, 1]
+                    tau = 0.0 if vv <= 0.0 else min(max(-(rx * mvel[m, 0] + ry * mvel[m, 1]) / vv, 0.0),
+                                                    rest_horizon)
+                    qx = rx + mvel[m, 0] * tau
+                    qy = ry + mvel[m, 1] * tau
+                    grow = mover_margin + mover_growth * (t0 + tau)
+                    if np.sqrt(qx * qx + qy * qy) - mrad[m] - disc_radius - grow < margin:
+                        if ok:
+                            ok = False
+                            ttc[i] = t0 + tau
+        # stop line: the car must come to rest (end of the braking tail) before arc length s_stop
+        if ok and s_stop >= 0.0:
+            s_fin, _ = _project(path, cum, cur[0], cur[1], cur[2])
+            if s_fin > s_stop:
+                ok = False
+                ttc[i] = (steps + tail_steps) * dt
         admissible[i] = ok
         gap[i] = dmin
         if not ok:
@@ -433,24 +511,7 @@ def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clea
                 s_term = 0.0
             # the rollout's end projected onto the reference path: θ_p is the path's tangent there
             # (Eq. 10) and the local goal lies `lookahead` further along the path (Eq. 11)
-            best_d2 = np.inf
-            tang = eth
-            s_end = 0.0
-            for p in range(npath - 1):
-                ax, ay = path[p, 0], path[p, 1]
-                sx, sy = path[p + 1, 0] - ax, path[p + 1, 1] - ay
-                l2 = sx * sx + sy * sy
-                if l2 <= 0.0:
-                    continue
-                u = ((ex - ax) * sx + (ey - ay) * sy) / l2
-                u = min(max(u, 0.0), 1.0)
-                qx = ax + u * sx - ex
-                qy = ay + u * sy - ey
-                d2 = qx * qx + qy * qy
-                if d2 < best_d2:
-                    best_d2 = d2
-                    tang = np.arctan2(sy, sx)
-                    s_end = cum[p] + u * (cum[p + 1] - cum[p])
+            s_end, tang = _project(path, cum, ex, ey, eth)
             gx, gy = _point_at(path, cum, s_end + lookahead)
             bearing = np.arctan2(gy - ey, gx - ex)
             a_term = 1.0 - abs(_wrap(eth - bearing)) / np.pi          # Eq. 11
@@ -585,14 +646,16 @@ class _DWABase:
 
     def control(self, state: np.ndarray, grid: GridMap, target: np.ndarray,
                 path: np.ndarray | None = None, movers: MovingObstacles | None = None,
-                goal: np.ndarray | None = None, goal_radius: float = 0.0) -> DWAResult:
+                goal: np.ndarray | None = None, goal_radius: float = 0.0,
+                stop_at: float | None = None) -> DWAResult:
         """Choose the command for one control step.
 
         ``state`` is the car's ``(x, y, φ, v, δ)``; ``target`` the look-ahead point (m) beyond the
         rollouts (the classic DWA's goal; the end of ``path`` when ``path`` is omitted); ``path``
         ``(M, 2)`` the stretch of the reference path ahead of the car (θ_p of Eq. 10 and the local
         goals of Eq. 11; ``None`` → the segment car → target); ``movers`` the moving obstacles now;
-        ``goal``/``goal_radius``: the final goal, where rollouts count as arrived.
+        ``goal``/``goal_radius``: the final goal, where rollouts count as arrived; ``stop_at``: a stop
+        line (arc length along ``path`` from its first point) the car must not pass.
         """
         state = np.ascontiguousarray(state, dtype=np.float64).reshape(5)
         target = np.ascontiguousarray(target, dtype=np.float64).reshape(2)
@@ -605,6 +668,7 @@ class _DWABase:
         density = local_density(grid.blocked, grid.resolution, state[0], state[1],
                                 getattr(self.config, "density_radius", 2.0), mpos, mrad)
         weights, params, predict = self._weights_params(density)
+        params = np.append(params, -1.0 if stop_at is None else max(float(stop_at), 0.0))
         if not predict:
             mvel = np.zeros_like(mvel)
         goal3 = np.zeros(3)
@@ -660,7 +724,8 @@ class ImprovedDWA(_DWABase):
         near = self._disc_radius + cfg.safety_margin + max(0.25, cfg.sigma_s)    # exact below
         far = max(near, self._disc_radius + 4.0 * cfg.sigma_s)    # S(4σ) > 0.9996: saturated
         params = np.array([cfg.sigma_s, cfg.theta_max, 3.0 * cfg.sigma_s, self.vehicle.max_speed, near,
-                           far, cfg.lookahead])
+                           far, cfg.lookahead, cfg.mover_margin, cfg.mover_margin_growth,
+                           cfg.rest_horizon])
         return cfg.effective_weights(density), params, cfg.predict_movers
 
 
@@ -681,15 +746,16 @@ class ClassicDWA(_DWABase):
         super().__init__(vehicle, config)
 
     def control(self, state, grid, target, path=None, movers=None, goal=None,  # noqa: D102
-                goal_radius=0.0) -> DWAResult:
+                goal_radius=0.0, stop_at=None) -> DWAResult:
         if not self.config.movers_as_static:
             movers = None
-        return super().control(state, grid, target, path, movers, goal, goal_radius)
+        return super().control(state, grid, target, path, movers, goal, goal_radius, stop_at)
 
     def _weights_params(self, density: float) -> tuple[np.ndarray, np.ndarray, bool]:
         cfg = self.config
         near = self._disc_radius + cfg.safety_margin + 0.25
         far = max(near, self._disc_radius + cfg.clearance_cap)    # dist term capped there
-        params = np.array([1.0, 1.0, cfg.clearance_cap, self.vehicle.max_speed, near, far, 0.0])
+        params = np.array([1.0, 1.0, cfg.clearance_cap, self.vehicle.max_speed, near, far, 0.0,
+                           cfg.mover_margin, 0.0, 0.0])
         weights = np.array([cfg.heading_weight, cfg.clearance_weight, cfg.velocity_weight, 0.0])
         return weights, params, False

@@ -8,7 +8,11 @@
    progress ``s`` only moves forward, within a window), and the DWA gets the stretch of path
    ahead (for the path tangent θ_p of Eq. 10 and each rollout's local goal of Eq. 11) and the
    look-ahead point at ``s + horizon·v_max + lookahead`` (the classic DWA's goal).
-3. **Global correction.** The reference path is replanned from the car's position when the car
+3. **Gap acceptance.** Before the car enters a stretch of the path that a mover will occupy while
+   the car would be there (constant-velocity prediction over several seconds — longer than the
+   DWA's horizon), it gets a stop line in front of that stretch and waits: the stop-and-wait of
+   the paper's oncoming-car scenario, and waiting for a gap when crossing traffic.
+4. **Global correction.** The reference path is replanned from the car's position when the car
    strays more than ``replan_deviation`` m from it, and — with the blocking movers marked as
    obstacles — when the car has been stopped with nothing admissible (or a stop command) for
    ``blocked_timeout`` s (a parked or slow mover sitting on the path).
@@ -24,12 +28,63 @@ import warnings
 from dataclasses import dataclass, fields
 
 import numpy as np
+from numba import njit
 
 from planners.api import METHODS, plan
-from planners.dwa import ClassicDWA, DWAResult, ImprovedDWA, _DWABase, mover_discs
+from planners.dwa import (
+    ClassicDWA,
+    DWAResult,
+    ImprovedDWA,
+    _DWABase,
+    _point_at,
+    _project,
+    ego_discs,
+    mover_discs,
+    static_distance,
+)
 from planners.grid import GridMap
 from planners.obstacles import MovingObstacles
-from planners.vehicle import VehicleParams
+from planners.vehicle import VehicleParams, step_state
+
+
+@njit(cache=True)
+def track_feasible(path: np.ndarray, state: np.ndarray, limits: np.ndarray, dt: float,
+                   blocked: np.ndarray, res: float, clearance: np.ndarray, offsets: np.ndarray,
+                   disc_radius: float, margin: float, lookahead: float, speed: float,
+                   distance: float) -> bool:
+    """Can the car follow ``path`` for ``distance`` m? A pure-pursuit tracker (look-ahead
+    ``lookahead`` m, speed ``speed``) drives the bicycle model (:func:`step_state`) from ``state``;
+    False if its discs come within ``margin`` of a static obstacle or it falls 0.5 m off the path."""
+    n = path.shape[0]
+    cum = np.zeros(n)
+    for p in range(1, n):
+        cum[p] = cum[p - 1] + np.hypot(path[p, 0] - path[p - 1, 0], path[p, 1] - path[p - 1, 1])
+    goal_s = min(distance, cum[n - 1])
+    cur = state.copy()
+    travelled = 0.0
+    steps = int(3.0 * goal_s / max(speed * dt, 1e-6)) + 20
+    for _ in range(steps):
+        s_now, _t = _project(path, cum, cur[0], cur[1], cur[2])
+        if s_now >= goal_s - 0.05:
+            return True
+        gx, gy = _point_at(path, cum, s_now + lookahead)
+        px, py = _point_at(path, cum, s_now)
+        if np.hypot(cur[0] - px, cur[1] - py) > 0.5:
+            return False
+        alpha = np.arctan2(gy - cur[1], gx - cur[0]) - cur[2]
+        alpha = (alpha + np.pi) % (2.0 * np.pi) - np.pi
+        ld = max(np.hypot(gx - cur[0], gy - cur[1]), 1e-6)
+        delta = np.arctan2(2.0 * limits[0] * np.sin(alpha), ld)
+        step_state(cur, speed, delta, limits, dt, cur)
+        travelled += abs(cur[3]) * dt
+        c = np.cos(cur[2])
+        sn = np.sin(cur[2])
+        for j in range(offsets.shape[0]):
+            d, _low = static_distance(blocked, res, clearance, cur[0] + offsets[j] * c,
+                                      cur[1] + offsets[j] * sn, disc_radius + margin + 0.1)
+            if d - disc_radius < margin:
+                return False
+    return False
 
 
 @dataclass(frozen=True)
@@ -42,6 +97,16 @@ class FusionConfig:
     (``horizon × max_speed``) along the path; ``replan_deviation`` (m); ``blocked_timeout`` (s);
     ``blocker_range`` (m): movers this close to the car are marked when replanning around a blocker;
     ``goal_tolerance`` (m): the car stops within this distance of the goal.
+
+    Gap acceptance (``conflict_check``): the path ahead (``conflict_distance`` m) is checked against
+    the movers' constant-velocity predictions (``conflict_horizon`` s): a path point is in conflict
+    when a mover comes within its radius + half the car's width + ``conflict_lateral`` m while the
+    car (driving at full speed to enter, at 70 % of it to leave, ± ``conflict_time_buffer`` s) would
+    be there. The car then gets a stop line ``stop_buffer`` m before the first conflict — unless it
+    can no longer stop before it (it is committed and the DWA's own checks carry it through).
+    While a stop line stands, the path is replanned at most every ``conflict_replan_interval`` s
+    with the movers' predicted sweeps (``conflict_horizon`` s) marked as obstacles; a path around
+    them replaces the reference, otherwise the car waits.
     """
 
     global_method: str = "bja_star"
@@ -52,6 +117,13 @@ class FusionConfig:
     blocked_timeout: float = 4.0
     blocker_range: float = 3.0
     goal_tolerance: float = 0.5
+    conflict_check: bool = True
+    conflict_horizon: float = 8.0
+    conflict_distance: float = 10.0
+    conflict_lateral: float = 0.15
+    conflict_time_buffer: float = 1.0
+    stop_buffer: float = 0.3
+    conflict_replan_interval: float = 1.0
 
     def __post_init__(self) -> None:
         if self.global_method not in METHODS:
@@ -60,7 +132,7 @@ class FusionConfig:
                 f"choose one of {sorted(METHODS)}")
         for f in fields(self):
             val = getattr(self, f.name)
-            if f.name in ("global_method", "smoothing") or val is None:
+            if f.name in ("global_method", "smoothing", "conflict_check") or val is None:
                 continue
             if not (np.isfinite(val) and val >= 0):
                 raise ValueError(f"FusionConfig.{f.name} must be finite and >= 0, got {val}")
@@ -138,13 +210,18 @@ class BJADWAPlanner:
         self.blocked_time = 0.0
         self.replans = 0
         self.global_plan_ms = 0.0
+        #: arc length of the current stop line (gap acceptance), or None
+        self.stop_line: float | None = None
+        self._since_conflict_plan = np.inf
+        self.last_sharp_corners = 0
 
     @classmethod
     def classic(cls, grid: GridMap, vehicle: VehicleParams | None = None, dt: float = 0.1,
                 **config: object) -> BJADWAPlanner:
         """The paper's "A* + DWA" baseline: raw A* path, classic (Fox et al.) DWA."""
         vehicle = vehicle or VehicleParams()
-        cfg = FusionConfig(**{"global_method": "astar", "smoothing": False, **config})  # type: ignore
+        cfg = FusionConfig(**{"global_method": "astar", "smoothing": False, "conflict_check": False,
+                              **config})  # type: ignore
         return cls(grid, vehicle, ClassicDWA(vehicle), cfg, dt)
 
     # ------------------------------------------------------------------ global planning
@@ -169,7 +246,7 @@ class BJADWAPlanner:
                 continue
             result = plan(g, start, goal, method=method)
             if result.success:
-                path = self._post_process(base, result.path)
+                path, self.last_sharp_corners = self._post_process(base, result.path)
                 break
         self.global_plan_ms += (time.perf_counter() - t0) * 1e3
         if path is None:
@@ -178,8 +255,9 @@ class BJADWAPlanner:
                                np.asarray(goal_xy, float)[None]]) if len(path) >= 2 else path
         return resample_polyline(path, 0.5 * self.grid.resolution)
 
-    def _post_process(self, base: GridMap, cells: np.ndarray) -> np.ndarray:
-        """Cell path → world polyline (post-processing of paper §2.3 when ``smoothing``)."""
+    def _post_process(self, base: GridMap, cells: np.ndarray) -> tuple[np.ndarray, int]:
+        """Cell path → world polyline (post-processing of paper §2.3 when ``smoothing``) and the
+        number of corners the car cannot drive smoothly (sharp corners left by the smoothing)."""
         if self.config.smoothing:
             try:
                 from planners.smoothing import smooth_path
@@ -188,8 +266,8 @@ class BJADWAPlanner:
             if smooth_path is not None:
                 res = smooth_path(self.grid, cells, clearance=self._inflation,
                                   max_curvature=self.vehicle.max_curvature)
-                return np.asarray(res.path, dtype=np.float64)
-        return self.grid.cell_to_world(cells)
+                return np.asarray(res.path, dtype=np.float64), len(res.sharp_corners)
+        return self.grid.cell_to_world(cells), 0
 
     def set_reference(self, path: np.ndarray) -> None:
         """Track ``path`` ((N, 2) metres) from now on."""
@@ -210,6 +288,8 @@ class BJADWAPlanner:
         self.blocked_time = 0.0
         self.replans = 0
         self.global_plan_ms = 0.0
+        self.stop_line = None
+        self._since_conflict_plan = np.inf
         if reference_path is None:
             reference_path = self.plan_reference(state[:2], self.goal)
             if reference_path is None:   # nothing connects: head straight for the goal
@@ -243,14 +323,80 @@ class BJADWAPlanner:
         return np.array([np.interp(s_query, s, self.reference_path[:, 0]),
                          np.interp(s_query, s, self.reference_path[:, 1])])
 
-    def _local_path(self, s_from: float, s_to: float) -> np.ndarray:
+    def _local_path(self, s_from: float, s_to: float) -> tuple[np.ndarray, float]:
+        """The stretch of path covering ``[s_from, s_to]`` (at most 60 points) and the arc length of
+        its first point."""
         s = self._s
         lo = max(int(np.searchsorted(s, s_from, side="right")) - 1, 0)
         hi = min(int(np.searchsorted(s, s_to, side="left")) + 1, len(s))
         pts = self.reference_path[lo:max(hi, lo + 2)]
         if len(pts) > 60:
             pts = pts[np.linspace(0, len(pts) - 1, 60).astype(np.int64)]
-        return pts
+        return pts, float(s[lo])
+
+    def _time_to(self, ds: np.ndarray, v0: float, v_cruise: float) -> np.ndarray:
+        """Time for the car to cover ``ds`` m from speed ``v0``, accelerating at its limit to
+        ``v_cruise`` (0 for ``ds <= 0``)."""
+        a = self.vehicle.max_accel
+        v0 = min(max(v0, 0.0), v_cruise)
+        d_acc = (v_cruise ** 2 - v0 ** 2) / (2 * a)
+        ds = np.maximum(ds, 0.0)
+        t_acc = (-v0 + np.sqrt(v0 ** 2 + 2 * a * np.minimum(ds, d_acc))) / a
+        return t_acc + np.maximum(ds - d_acc, 0.0) / v_cruise
+
+    def _conflict_stop(self, state: np.ndarray, movers: MovingObstacles | None) -> float | None:
+        """Arc length of the stop line before the first path point a mover will occupy when the
+        car would be there (see :class:`FusionConfig`), or ``None``."""
+        cfg = self.config
+        pos, vel, rad = mover_discs(movers)
+        if len(pos) == 0:
+            return None
+        s0 = self.progress
+        s_end = min(s0 + cfg.conflict_distance, float(self._s[-1]))
+        if s_end <= s0:
+            return None
+        s_q = np.arange(s0, s_end, 0.25)
+        pts = np.stack([np.interp(s_q, self._s, self.reference_path[:, 0]),
+                        np.interp(s_q, self._s, self.reference_path[:, 1])], axis=1)
+        half_len, half_w = 0.5 * self.vehicle.length, 0.5 * self.vehicle.width
+        # when each mover disc is within R of each path point: |d + v t| <= R, t in [0, T]
+        d = pos[None, :, :] - pts[:, None, :]
+        big_r = rad[None, :] + half_w + cfg.conflict_lateral
+        a = (vel ** 2).sum(axis=1)[None, :]
+        b = 2.0 * (d * vel[None]).sum(axis=2)
+        c = (d ** 2).sum(axis=2) - big_r ** 2
+        still = a < 1e-9
+        disc = b * b - 4.0 * np.where(still, 1.0, a) * c
+        root = np.sqrt(np.maximum(disc, 0.0))
+        a_safe = np.where(still, 1.0, a)
+        t_in = np.where(still, np.where(c <= 0, 0.0, np.inf), (-b - root) / (2 * a_safe))
+        t_out = np.where(still, np.where(c <= 0, np.inf, -np.inf), (-b + root) / (2 * a_safe))
+        t_out = np.where(~still & (disc < 0), -np.inf, t_out)
+        t_in = np.maximum(t_in, 0.0)
+        occupied = (t_out >= 0.0) & (t_in <= cfg.conflict_horizon)
+        if not occupied.any():
+            return None
+        # when the car would be at each point (its front entering, its rear leaving)
+        v0 = float(state[3])
+        vmax = self.vehicle.max_speed
+        ds = s_q - s0
+        e_in = self._time_to(ds - half_len - cfg.stop_buffer, v0, vmax) - cfg.conflict_time_buffer
+        e_out = self._time_to(ds + half_len + cfg.stop_buffer, v0, 0.7 * vmax) + cfg.conflict_time_buffer
+        clash = occupied & (t_in <= e_out[:, None]) & (t_out >= e_in[:, None])
+        rows = np.flatnonzero(clash.any(axis=1))
+        if len(rows) == 0:
+            return None
+        # wait outside the clashing movers' whole swept stretch, not inside it (that would block
+        # them): walk back from the first clash while those movers will ever pass the point
+        j = int(rows[0])
+        swept = (t_out[:, clash[j]] >= 0.0).any(axis=1)
+        while j > 0 and swept[j - 1]:
+            j -= 1
+        s_stop = float(s_q[j]) - half_len - cfg.stop_buffer
+        braking = v0 * v0 / (2.0 * self.vehicle.max_accel)
+        if s_stop - s0 < braking + 0.05:
+            return None          # committed: cannot stop before the conflict any more
+        return s_stop
 
     def _blockers_mask(self, state: np.ndarray, movers: MovingObstacles | None) -> np.ndarray | None:
         """Cells covered by the movers near the car (inflated by half the car's width)."""
@@ -270,6 +416,64 @@ class BJADWAPlanner:
         if self.grid.in_bounds(car):
             mask[car[1], car[0]] = False
         return mask
+
+    def _acceptable_detour(self, state: np.ndarray, path: np.ndarray) -> bool:
+        """A detour around movers is taken only if the car can drive into it as it is heading
+        (the path 1 m ahead within 60° of its heading), it has no corner sharper than the car can
+        turn, a pure-pursuit tracker can follow its first 8 m without touching an obstacle
+        (:func:`track_feasible`), and it is at most 1.5× (+2 m) as long as what is left of the
+        current path."""
+        if self.config.smoothing and self.last_sharp_corners > 0:
+            return False
+        offsets, radius = ego_discs(self.vehicle, 2)
+        if not track_feasible(np.ascontiguousarray(path), np.asarray(state, dtype=np.float64),
+                              self.vehicle.as_array(), self.dt, self.grid.blocked,
+                              float(self.grid.resolution),
+                              self.grid.clearance, offsets, radius, self.dwa.config.safety_margin, 1.0,
+                              0.5 * self.vehicle.max_speed, 8.0):
+            return False
+        seg = np.hypot(*np.diff(path, axis=0).T)
+        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        remaining = float(self._s[-1]) - self.progress
+        if cum[-1] > 1.5 * remaining + 2.0:
+            return False
+        ahead = np.array([np.interp(min(1.0, cum[-1]), cum, path[:, 0]),
+                          np.interp(min(1.0, cum[-1]), cum, path[:, 1])]) - state[:2]
+        if np.hypot(*ahead) < 1e-6:
+            return True
+        turn = np.arctan2(ahead[1], ahead[0]) - state[2]
+        return abs((turn + np.pi) % (2 * np.pi) - np.pi) <= np.pi / 3
+
+    def _sweep_mask(self, state: np.ndarray, movers: MovingObstacles | None) -> np.ndarray | None:
+        """Cells within reach of the movers' constant-velocity sweeps over ``conflict_horizon`` s
+        (disc radius + half the car's width + ``conflict_lateral``), the car's own cell excepted."""
+        pos, vel, rad = mover_discs(movers)
+        if len(pos) == 0:
+            return None
+        cfg = self.config
+        res = self.grid.resolution
+        mask = np.zeros(self.grid.shape, dtype=bool)
+        reach = rad + 0.5 * self.vehicle.width + cfg.conflict_lateral
+        ends = pos + vel * cfg.conflict_horizon
+        for a, b, r in zip(pos, ends, reach, strict=True):
+            lo = np.floor((np.minimum(a, b) - r) / res).astype(int)
+            hi = np.floor((np.maximum(a, b) + r) / res).astype(int)
+            lo = np.maximum(lo, 0)
+            hi = np.minimum(hi, [self.grid.width - 1, self.grid.height - 1])
+            if np.any(hi < lo):
+                continue
+            ys, xs = np.mgrid[lo[1]:hi[1] + 1, lo[0]:hi[0] + 1]
+            cx, cy = (xs + 0.5) * res, (ys + 0.5) * res
+            d = b - a
+            l2 = float(d @ d)
+            u = (np.zeros_like(cx) if l2 == 0
+                 else np.clip(((cx - a[0]) * d[0] + (cy - a[1]) * d[1]) / l2, 0, 1))
+            near = np.hypot(cx - a[0] - u * d[0], cy - a[1] - u * d[1]) <= r
+            mask[ys[near], xs[near]] = True
+        car = self.grid.world_to_cell(state[:2])
+        if self.grid.in_bounds(car):
+            mask[car[1], car[0]] = False
+        return mask if mask.any() else None
 
     def step(self, state: np.ndarray, movers: MovingObstacles | None = None) -> FusionStep:
         """One control step: the command ``(v, δ)`` for the car in ``state`` among ``movers``."""
@@ -302,9 +506,27 @@ class BJADWAPlanner:
                     self.progress, deviation = self._project(state[:2])
         ahead = self.dwa.config.horizon * self.vehicle.max_speed + cfg.lookahead   # beyond every rollout
         target = self.point_at(self.progress + ahead)
-        local = self._local_path(self.progress - 0.5, self.progress + ahead + 1.0)
-        result = self.dwa.control(state, self.grid, target, local, movers, self.goal, cfg.goal_tolerance)
+        stop = self._conflict_stop(state, movers) if cfg.conflict_check else None
+        self._since_conflict_plan += self.dt
+        if stop is not None and self._since_conflict_plan >= cfg.conflict_replan_interval:
+            # the path ahead is contested: look for a way around the movers' predicted sweeps
+            self._since_conflict_plan = 0.0
+            mask = self._sweep_mask(state, movers)
+            new = None if mask is None else self.plan_reference(state[:2], self.goal, extra_blocked=mask)
+            if new is not None and self._acceptable_detour(state, new):
+                self.set_reference(new)
+                self.replans += 1
+                replanned = "conflict"
+                self.progress, deviation = self._project(state[:2])
+                stop = self._conflict_stop(state, movers)
+                target = self.point_at(self.progress + ahead)
+        local, s_local = self._local_path(self.progress - 0.5, self.progress + ahead + 1.0)
+        result = self.dwa.control(state, self.grid, target, local, movers, self.goal, cfg.goal_tolerance,
+                                  None if stop is None else stop - s_local)
+        self.stop_line = stop
         stopped = abs(state[3]) < 0.05 and result.command[0] < 0.05
-        self.blocked_time = self.blocked_time + self.dt if (result.braking or stopped) else 0.0
+        waiting = stop is not None and not result.braking
+        held = (result.braking or stopped) and not waiting
+        self.blocked_time = self.blocked_time + self.dt if held else 0.0
         return FusionStep(result.command, result, target, self.progress, deviation, replanned,
                           plan_ms=(time.perf_counter() - t0) * 1e3)
