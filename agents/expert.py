@@ -97,9 +97,10 @@ class PlannerPolicy:
         if planner is None or planner.grid is not u.grid:
             planner = self._planners[i] = self.make_planner(u)
             self._keys[i] = None
+        movers = u.movers
         if self._new_episode(i, u, state, goal) or len(planner.reference_path) == 0:
-            planner.reset(state, goal)
-        step = planner.step(state, u.movers)
+            planner.reset(state, goal, movers=movers)
+        step = planner.step(state, movers)
         self._last_xy[i] = state[:2].copy()
         self.last_steps[i] = step
         if self.show_rollouts and step.dwa is not None and hasattr(u, "set_debug_rollouts"):

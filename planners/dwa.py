@@ -567,7 +567,7 @@ def ego_discs(vehicle: VehicleParams, n: int) -> tuple[np.ndarray, float]:
 def mover_discs(movers: MovingObstacles | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Cover each mover by discs: ``(positions (K, 2), velocities (K, 2), radii (K,))``.
 
-    A mover with a rectangular footprint (``half_extents`` > 0) gets ``ceil(hl / hw)`` discs along
+    A mover with a rectangular footprint (``half_extents`` > 0) gets ``ceil(1.5·hl / hw)`` (≤ 4) discs along
     its heading, each of radius ``hypot(hl / k, hw)``; otherwise one disc of its radius.
     """
     if movers is None or len(movers) == 0:
@@ -577,7 +577,7 @@ def mover_discs(movers: MovingObstacles | None) -> tuple[np.ndarray, np.ndarray,
     rect = (hl > 0) & (hw > 0)
     if not rect.any():
         return movers.positions, movers.velocities, movers.radii
-    counts = np.where(rect, np.ceil(np.where(rect, hl / np.maximum(hw, 1e-9), 1.0)), 1).astype(np.int64)
+    counts = np.where(rect, np.ceil(np.where(rect, 1.5 * hl / np.maximum(hw, 1e-9), 1.0)), 1).astype(np.int64)
     counts = np.minimum(counts, 4)
     idx = np.repeat(np.arange(len(movers)), counts)
     j = np.concatenate([np.arange(c) for c in counts])

@@ -28,63 +28,12 @@ import warnings
 from dataclasses import dataclass, fields
 
 import numpy as np
-from numba import njit
 
 from planners.api import METHODS, plan
-from planners.dwa import (
-    ClassicDWA,
-    DWAResult,
-    ImprovedDWA,
-    _DWABase,
-    _point_at,
-    _project,
-    ego_discs,
-    mover_discs,
-    static_distance,
-)
+from planners.dwa import ClassicDWA, DWAResult, ImprovedDWA, _DWABase, mover_discs
 from planners.grid import GridMap
 from planners.obstacles import MovingObstacles
-from planners.vehicle import VehicleParams, step_state
-
-
-@njit(cache=True)
-def track_feasible(path: np.ndarray, state: np.ndarray, limits: np.ndarray, dt: float,
-                   blocked: np.ndarray, res: float, clearance: np.ndarray, offsets: np.ndarray,
-                   disc_radius: float, margin: float, lookahead: float, speed: float,
-                   distance: float) -> bool:
-    """Can the car follow ``path`` for ``distance`` m? A pure-pursuit tracker (look-ahead
-    ``lookahead`` m, speed ``speed``) drives the bicycle model (:func:`step_state`) from ``state``;
-    False if its discs come within ``margin`` of a static obstacle or it falls 0.5 m off the path."""
-    n = path.shape[0]
-    cum = np.zeros(n)
-    for p in range(1, n):
-        cum[p] = cum[p - 1] + np.hypot(path[p, 0] - path[p - 1, 0], path[p, 1] - path[p - 1, 1])
-    goal_s = min(distance, cum[n - 1])
-    cur = state.copy()
-    travelled = 0.0
-    steps = int(3.0 * goal_s / max(speed * dt, 1e-6)) + 20
-    for _ in range(steps):
-        s_now, _t = _project(path, cum, cur[0], cur[1], cur[2])
-        if s_now >= goal_s - 0.05:
-            return True
-        gx, gy = _point_at(path, cum, s_now + lookahead)
-        px, py = _point_at(path, cum, s_now)
-        if np.hypot(cur[0] - px, cur[1] - py) > 0.5:
-            return False
-        alpha = np.arctan2(gy - cur[1], gx - cur[0]) - cur[2]
-        alpha = (alpha + np.pi) % (2.0 * np.pi) - np.pi
-        ld = max(np.hypot(gx - cur[0], gy - cur[1]), 1e-6)
-        delta = np.arctan2(2.0 * limits[0] * np.sin(alpha), ld)
-        step_state(cur, speed, delta, limits, dt, cur)
-        travelled += abs(cur[3]) * dt
-        c = np.cos(cur[2])
-        sn = np.sin(cur[2])
-        for j in range(offsets.shape[0]):
-            d, _low = static_distance(blocked, res, clearance, cur[0] + offsets[j] * c,
-                                      cur[1] + offsets[j] * sn, disc_radius + margin + 0.1)
-            if d - disc_radius < margin:
-                return False
-    return False
+from planners.vehicle import VehicleParams
 
 
 @dataclass(frozen=True)
@@ -213,7 +162,7 @@ class BJADWAPlanner:
         #: arc length of the current stop line (gap acceptance), or None
         self.stop_line: float | None = None
         self._since_conflict_plan = np.inf
-        self.last_sharp_corners = 0
+        self.last_sharp_turn = 0.0
 
     @classmethod
     def classic(cls, grid: GridMap, vehicle: VehicleParams | None = None, dt: float = 0.1,
@@ -246,7 +195,7 @@ class BJADWAPlanner:
                 continue
             result = plan(g, start, goal, method=method)
             if result.success:
-                path, self.last_sharp_corners = self._post_process(base, result.path)
+                path, self.last_sharp_turn = self._post_process(base, result.path)
                 break
         self.global_plan_ms += (time.perf_counter() - t0) * 1e3
         if path is None:
@@ -255,9 +204,9 @@ class BJADWAPlanner:
                                np.asarray(goal_xy, float)[None]]) if len(path) >= 2 else path
         return resample_polyline(path, 0.5 * self.grid.resolution)
 
-    def _post_process(self, base: GridMap, cells: np.ndarray) -> tuple[np.ndarray, int]:
+    def _post_process(self, base: GridMap, cells: np.ndarray) -> tuple[np.ndarray, float]:
         """Cell path → world polyline (post-processing of paper §2.3 when ``smoothing``) and the
-        number of corners the car cannot drive smoothly (sharp corners left by the smoothing)."""
+        largest deflection (rad) of a corner the smoothing had to leave sharp (0 if none)."""
         if self.config.smoothing:
             try:
                 from planners.smoothing import smooth_path
@@ -266,8 +215,9 @@ class BJADWAPlanner:
             if smooth_path is not None:
                 res = smooth_path(self.grid, cells, clearance=self._inflation,
                                   max_curvature=self.vehicle.max_curvature)
-                return np.asarray(res.path, dtype=np.float64), len(res.sharp_corners)
-        return self.grid.cell_to_world(cells), 0
+                sharp = [abs(c.deflection) for c in res.sharp_corners]
+                return np.asarray(res.path, dtype=np.float64), max(sharp, default=0.0)
+        return self.grid.cell_to_world(cells), 0.0
 
     def set_reference(self, path: np.ndarray) -> None:
         """Track ``path`` ((N, 2) metres) from now on."""
@@ -281,8 +231,11 @@ class BJADWAPlanner:
         self._s = np.concatenate([[0.0], np.cumsum(seg)])
         self.progress = 0.0
 
-    def reset(self, state: np.ndarray, goal: np.ndarray, reference_path: np.ndarray | None = None) -> None:
-        """Start an episode: plan the reference path from ``state`` to ``goal`` (or use the one given)."""
+    def reset(self, state: np.ndarray, goal: np.ndarray, reference_path: np.ndarray | None = None,
+              movers: MovingObstacles | None = None) -> None:
+        """Start an episode: plan the reference path from ``state`` to ``goal`` (or use the one given);
+        with ``movers`` (and ``conflict_check``) a path keeping out of their predicted sweeps is
+        preferred when an acceptable one exists."""
         state = np.asarray(state, dtype=np.float64).reshape(5)
         self.goal = np.asarray(goal, dtype=np.float64).reshape(2)
         self.blocked_time = 0.0
@@ -295,6 +248,12 @@ class BJADWAPlanner:
             if reference_path is None:   # nothing connects: head straight for the goal
                 reference_path = np.stack([state[:2], self.goal])
         self.set_reference(reference_path)
+        if movers is not None and self.config.conflict_check and len(movers):
+            # prefer, from the start, a path that keeps out of the movers' predicted sweeps
+            mask = self._sweep_mask(state, movers)
+            new = None if mask is None else self.plan_reference(state[:2], self.goal, extra_blocked=mask)
+            if new is not None and self._acceptable_detour(state, new):
+                self.set_reference(new)
 
     # ------------------------------------------------------------------ tracking
     def _project(self, xy: np.ndarray) -> tuple[float, float]:
@@ -419,18 +378,11 @@ class BJADWAPlanner:
 
     def _acceptable_detour(self, state: np.ndarray, path: np.ndarray) -> bool:
         """A detour around movers is taken only if the car can drive into it as it is heading
-        (the path 1 m ahead within 60° of its heading), it has no corner sharper than the car can
-        turn, a pure-pursuit tracker can follow its first 8 m without touching an obstacle
-        (:func:`track_feasible`), and it is at most 1.5× (+2 m) as long as what is left of the
-        current path."""
-        if self.config.smoothing and self.last_sharp_corners > 0:
-            return False
-        offsets, radius = ego_discs(self.vehicle, 2)
-        if not track_feasible(np.ascontiguousarray(path), np.asarray(state, dtype=np.float64),
-                              self.vehicle.as_array(), self.dt, self.grid.blocked,
-                              float(self.grid.resolution),
-                              self.grid.clearance, offsets, radius, self.dwa.config.safety_margin, 1.0,
-                              0.5 * self.vehicle.max_speed, 8.0):
+        (the path 1 m ahead within 60° of its heading), the post-processing left no corner of more
+        than 60° that the car cannot round (a right-angle turn in a one-cell passage leads into a
+        pocket it cannot leave without reversing), and it is at most 1.5× (+2 m) as long as what is
+        left of the current path."""
+        if self.last_sharp_turn > np.pi / 3:
             return False
         seg = np.hypot(*np.diff(path, axis=0).T)
         cum = np.concatenate([[0.0], np.cumsum(seg)])
