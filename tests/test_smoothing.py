@@ -84,6 +84,8 @@ def test_builtin_maps_car_limits(name, method):
     out = smooth_path(grid, res, clearance=CAR.radius, max_curvature=CAR.max_curvature)
     check_invariants(grid, res.path, out, CAR.radius, CAR.max_curvature)
     assert not out.sharp_corners  # 1 m cells leave room for this car everywhere on these maps
+    if method == "astar":  # 8-neighbour steps keep >= 0.5 m from blocked cells: the car fits
+        assert brute_distance(grid, out.path).min() >= CAR.radius - grid.resolution / 64
     assert out.stages["redundant_removed"].turns < out.stages["key_nodes"].turns
     assert out.length < out.stages["key_nodes"].length
 
@@ -96,6 +98,24 @@ def test_resolution_scales_lengths_and_world_points():
     assert b.stages["key_nodes"].length == pytest.approx(0.5 * a.stages["key_nodes"].length)
     assert b.length == pytest.approx(0.5 * a.length, rel=1e-6)
     assert np.allclose(b.path[0], [0.75, 9.25])
+
+
+@pytest.mark.parametrize("name", ["map1", "map2"])
+def test_line_of_sight_candidates(name):
+    grid = builtin_map(name)
+    path = plan(grid, *builtin_endpoints(name), method="dijkstra", neighbourhood=24).path
+    lengths = {}
+    for los in ("key_nodes", "cells", "best"):
+        out = smooth_path(grid, path, clearance=CAR.radius, line_of_sight=los)
+        short = out.stages["redundant_removed"].cells
+        assert validate_path(grid.blocked, short, tuple(path[0]), tuple(path[-1]))[0]
+        lengths[los] = out.stages["redundant_removed"].length
+    key_set = {tuple(c) for c in key_nodes(path).tolist()}
+    only_key = smooth_path(grid, path, line_of_sight="key_nodes").stages["redundant_removed"].cells
+    assert {tuple(c) for c in only_key.tolist()} <= key_set
+    assert lengths["best"] == pytest.approx(min(lengths["key_nodes"], lengths["cells"]))
+    with pytest.raises(ValueError, match="line_of_sight"):
+        smooth_path(grid, path, line_of_sight="all")
 
 
 def test_key_nodes_are_the_turning_points():
