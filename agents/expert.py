@@ -137,18 +137,28 @@ def _fusion_config(u: Any, **overrides: Any) -> FusionConfig:
     return FusionConfig(**kw)
 
 
+#: Per-scenario adjustments of the improved DWA's defaults (the paper notes that DWA needs tuning
+#: per scene; these were chosen with ``benchmarks/evaluation.py``). Crossing traffic streams past
+#: both sides of a waiting car, where "never rest in a mover's way" only leaves it stranded.
+EXPERT_PRESETS: dict[str, dict[str, Any]] = {
+    "CrossingEnv": {"rest_horizon": 0.0},
+}
+
+
 class ExpertPolicy(PlannerPolicy):
     """BJA* + post-processing + the improved DWA (paper §2.3) on ``env.unwrapped``'s privileged
-    state; see :mod:`agents.expert`. ``dwa_config`` / ``fusion`` override the defaults."""
+    state; see :mod:`agents.expert`. ``dwa_config`` / ``fusion`` override the defaults (without
+    ``dwa_config`` the scenario's entry of :data:`EXPERT_PRESETS` applies)."""
 
     def __init__(self, env: Any, dwa_config: ImprovedDWAConfig | None = None,
                  fusion: dict[str, Any] | None = None, show_rollouts: bool = False) -> None:
-        self.dwa_config = dwa_config or ImprovedDWAConfig()
+        self.dwa_config = dwa_config
         self.fusion = dict(fusion or {})
         super().__init__(env, show_rollouts)
 
     def make_planner(self, u: Any) -> BJADWAPlanner:
-        return BJADWAPlanner(u.grid, u.vehicle, ImprovedDWA(u.vehicle, self.dwa_config),
+        cfg = self.dwa_config or ImprovedDWAConfig(**EXPERT_PRESETS.get(type(u).__name__, {}))
+        return BJADWAPlanner(u.grid, u.vehicle, ImprovedDWA(u.vehicle, cfg),
                              _fusion_config(u, **self.fusion), dt=u.dt)
 
 

@@ -24,7 +24,6 @@ discs, and :class:`agents.expert.ExpertPolicy` wraps it for the env.
 from __future__ import annotations
 
 import time
-import warnings
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -117,16 +116,6 @@ def resample_polyline(points: np.ndarray, spacing: float) -> np.ndarray:
     return np.concatenate(parts)
 
 
-def _planner_available(method: str) -> bool:
-    from planners.api import get_planner
-
-    try:
-        get_planner(method)
-    except ModuleNotFoundError:
-        return False
-    return True
-
-
 class BJADWAPlanner:
     """BJA* + post-processing + improved DWA (paper §2.3), or any global method + any DWA.
 
@@ -184,10 +173,6 @@ class BJADWAPlanner:
         start = tuple(int(c) for c in self.grid.world_to_cell(start_xy))
         goal = tuple(int(c) for c in self.grid.world_to_cell(goal_xy))
         method = self.config.global_method
-        if not _planner_available(method):
-            warnings.warn(f"planning method {method!r} is not available in this build; using 'astar'",
-                          RuntimeWarning, stacklevel=2)
-            method = "astar"
         path = None
         for base in (self._plan_grid, self.grid):
             g = base if extra_blocked is None else base.with_blocked(extra_blocked)
