@@ -128,13 +128,13 @@ def build_model(algo: str, env, seed: int = 0, hyperparams: dict[str, Any] | Non
                **resolve_hyperparams(algo, hyperparams))
 
 
-def _actor_parameters(model) -> list:
-    """The parameters of a PPO policy's actor: the policy MLP, the action head and its log-std."""
+def actor_parameters(model, include_log_std: bool = True) -> list:
+    """The parameters of a PPO policy's actor: the policy MLP, the action head (and its log-std)."""
     import torch
 
     policy = model.policy
     params = list(policy.mlp_extractor.policy_net.parameters()) + list(policy.action_net.parameters())
-    if isinstance(getattr(policy, "log_std", None), torch.nn.Parameter):
+    if include_log_std and isinstance(getattr(policy, "log_std", None), torch.nn.Parameter):
         params.append(policy.log_std)
     return params
 
@@ -165,7 +165,7 @@ def _learn(model, total_timesteps: int, vf_warmup_steps: int, callback, progress
         remaining = total_timesteps
         if vf_warmup_steps:
             warm = min(vf_warmup_steps, remaining)
-            actor = _actor_parameters(model)
+            actor = actor_parameters(model)
             for p in actor:
                 p.requires_grad_(False)
             model.learn(warm, callback=callback, progress_bar=progress_bar)

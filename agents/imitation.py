@@ -1,0 +1,371 @@
+"""Behaviour cloning from the planner expert into a stable-baselines3 policy network.
+
+:func:`collect_demonstrations` rolls out :class:`agents.expert.ExpertPolicy` (or any object with
+an SB3-style ``predict``) for seeded episodes and records observations, actions, rewards and
+episode boundaries (:class:`Demonstrations`, saveable to ``.npz`` — plain arrays, no pickles).
+
+:func:`behaviour_clone` trains the SB3 policy network in plain torch (the ``imitation`` package
+pins Gymnasium 0.29 / SB3 2.2 and does not install beside current versions):
+
+* PPO: the Gaussian policy's mean by mean-squared error (``loss="mse"``, then the log-std is
+  set to ``log_std_init``) or the mean and log-std together by negative log-likelihood
+  (``loss="nll"``); the value head is regressed on the demonstrations' discounted returns-to-go,
+  so PPO fine-tuning (``train("ppo", ..., init=model)``) starts with a critic that fits the
+  cloned policy instead of one that would drive large, destructive first updates.
+* SAC: the squashed actor's deterministic action by MSE, or its log-likelihood.
+
+Episodes, not steps, are held out for validation, so the validation loss measures
+generalisation to unseen episodes; the weights of the epoch with the lowest validation loss are
+kept, and the loss history is returned on ``model.bc_history``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.training import actor_parameters, build_model, make_env
+
+
+@dataclass
+class Demonstrations:
+    """Expert trajectories: one row per step, episodes delimited by ``episode_starts``.
+
+    Attributes:
+        observations: ``[N, *obs_shape]`` float32, the observation each action answered.
+        actions: ``[N, *act_shape]`` float32, the expert's actions (in the env's action space).
+        rewards: ``[N]`` float32, the rewards those actions earned.
+        episode_starts: ``[E]`` int64, index of each episode's first step (ascending, first 0).
+        returns: ``[E]`` float64 undiscounted episode returns.
+        successes: ``[E]`` bool, ``info["is_success"]`` at the episode's end.
+        seeds: ``[E]`` int64, the ``reset(seed=...)`` of each episode.
+        env_id, config: what the demonstrations were recorded on.
+    """
+
+    observations: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    episode_starts: np.ndarray
+    returns: np.ndarray
+    successes: np.ndarray
+    seeds: np.ndarray
+    env_id: str
+    config: dict[str, Any] | None = None
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        n, e = len(self.observations), len(self.episode_starts)
+        if len(self.actions) != n or len(self.rewards) != n:
+            raise ValueError(f"Demonstrations: {n} observations but {len(self.actions)} actions and "
+                             f"{len(self.rewards)} rewards")
+        for name in ("returns", "successes", "seeds"):
+            if len(getattr(self, name)) != e:
+                raise ValueError(f"Demonstrations: {e} episodes but {len(getattr(self, name))} {name}")
+        starts = np.asarray(self.episode_starts)
+        if e and (starts[0] != 0 or np.any(np.diff(starts) <= 0) or starts[-1] >= n):
+            raise ValueError("Demonstrations.episode_starts must ascend strictly from 0 within the steps")
+
+    @property
+    def n_episodes(self) -> int:
+        return len(self.episode_starts)
+
+    @property
+    def lengths(self) -> np.ndarray:
+        """Steps per episode."""
+        return np.diff(np.append(self.episode_starts, len(self.observations)))
+
+    @property
+    def success_rate(self) -> float:
+        return float(np.mean(self.successes)) if self.n_episodes else float("nan")
+
+    def episode_index(self) -> np.ndarray:
+        """``[N]`` the episode each step belongs to."""
+        return np.repeat(np.arange(self.n_episodes), self.lengths)
+
+    def returns_to_go(self, gamma: float) -> np.ndarray:
+        """``[N]`` discounted return from each step to its episode's end (the value target)."""
+        from scipy.signal import lfilter
+
+        out = np.empty(len(self.rewards), dtype=np.float64)
+        for s, ln in zip(self.episode_starts, self.lengths, strict=True):
+            # G_t = r_t + γ G_{t+1}: a first-order IIR filter run backwards over the episode
+            episode = self.rewards[s:s + ln][::-1].astype(np.float64)
+            out[s:s + ln] = lfilter([1.0], [1.0, -gamma], episode)[::-1]
+        return out
+
+    def subset(self, episodes: np.ndarray) -> Demonstrations:
+        """The demonstrations of the given episode indices (in that order)."""
+        episodes = np.asarray(episodes, dtype=np.int64)
+        starts, lengths = self.episode_starts[episodes], self.lengths[episodes]
+        rows = np.concatenate([np.arange(s, s + ln) for s, ln in zip(starts, lengths, strict=True)]) \
+            if len(episodes) else np.zeros(0, dtype=np.int64)
+        return Demonstrations(
+            observations=self.observations[rows], actions=self.actions[rows], rewards=self.rewards[rows],
+            episode_starts=np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
+            if len(episodes) else np.zeros(0, dtype=np.int64),
+            returns=self.returns[episodes], successes=self.successes[episodes], seeds=self.seeds[episodes],
+            env_id=self.env_id, config=self.config, meta=dict(self.meta),
+        )
+
+    def split(self, held_out: float, seed: int = 0) -> tuple[Demonstrations, Demonstrations]:
+        """(train, validation) split by whole episodes; ``held_out`` is the validation fraction."""
+        if not 0.0 <= held_out < 1.0:
+            raise ValueError(f"held_out must be in [0, 1), got {held_out}")
+        order = np.random.default_rng(seed).permutation(self.n_episodes)
+        n_val = int(np.ceil(held_out * self.n_episodes)) if held_out > 0 else 0
+        if n_val >= self.n_episodes:
+            raise ValueError(f"held_out={held_out} leaves no training episode out of {self.n_episodes}")
+        return self.subset(np.sort(order[n_val:])), self.subset(np.sort(order[:n_val]))
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write a compressed ``.npz`` of plain arrays (loads without unpickling)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        header = json.dumps({"env_id": self.env_id, "config": self.config, "meta": self.meta}, default=str)
+        np.savez_compressed(path, observations=self.observations, actions=self.actions, rewards=self.rewards,
+                            episode_starts=self.episode_starts, returns=self.returns,
+                            successes=self.successes, seeds=self.seeds, header=np.array(header))
+        return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> Demonstrations:
+        """Read a file written by :meth:`save` (``allow_pickle=False``)."""
+        path = Path(path)
+        if not path.is_file():
+            raise ValueError(f"demonstrations file not found: {path}")
+        with np.load(path, allow_pickle=False) as data:
+            missing = {"observations", "actions", "rewards", "episode_starts", "returns", "successes",
+                       "seeds", "header"} - set(data.files)
+            if missing:
+                raise ValueError(f"{path}: not a demonstrations file (missing {', '.join(sorted(missing))})")
+            header = json.loads(str(data["header"]))
+            return cls(observations=data["observations"], actions=data["actions"], rewards=data["rewards"],
+                       episode_starts=data["episode_starts"], returns=data["returns"],
+                       successes=data["successes"], seeds=data["seeds"], env_id=header["env_id"],
+                       config=header.get("config"), meta=header.get("meta", {}))
+
+
+def _resolve_policy(policy, env):
+    """``policy`` itself if it has ``predict``; ``policy(env)`` if callable; the expert if None."""
+    if policy is None:
+        from agents.expert import ExpertPolicy
+
+        return ExpertPolicy(env)
+    if hasattr(policy, "predict"):
+        return policy
+    if callable(policy):
+        return policy(env)
+    raise ValueError(f"policy must have predict(...) or be a factory policy(env), "
+                     f"got {type(policy).__name__}")
+
+
+def collect_demonstrations(env_id: str, n_episodes: int, seed: int = 0, config: dict[str, Any] | None = None,
+                           policy=None, deterministic: bool = True) -> Demonstrations:
+    """Record ``n_episodes`` episodes of ``policy`` (default: ``ExpertPolicy``) on ``env_id``.
+
+    Episode ``i`` starts from ``env.reset(seed=seed + i)``, so the same arguments give the same
+    demonstrations bit for bit. ``policy`` is an object with an SB3-style
+    ``predict(obs, state, episode_start, deterministic) -> (action, state)`` or a factory called
+    with the env (``ExpertPolicy`` needs the env: it reads the map and movers through
+    ``env.unwrapped``, which is privileged information the learner does not get).
+    """
+    if not isinstance(n_episodes, int | np.integer) or n_episodes < 1:
+        raise ValueError(f"n_episodes must be a positive integer, got {n_episodes!r}")
+    env = make_env(env_id, config)
+    try:
+        actor = _resolve_policy(policy, env)
+        obs_rows, act_rows, rew_rows, starts, returns, successes = [], [], [], [], [], []
+        t0 = time.perf_counter()
+        for i in range(int(n_episodes)):
+            obs, _ = env.reset(seed=int(seed) + i)
+            starts.append(len(obs_rows))
+            state, episode_start, total, info, done = None, True, 0.0, {}, False
+            while not done:
+                action, state = actor.predict(obs, state=state, episode_start=np.array([episode_start]),
+                                              deterministic=deterministic)
+                action = np.asarray(action, dtype=np.float32).reshape(env.action_space.shape)
+                next_obs, reward, terminated, truncated, info = env.step(action)
+                obs_rows.append(np.asarray(obs, dtype=np.float32))
+                act_rows.append(action)
+                rew_rows.append(float(reward))
+                total += float(reward)
+                obs, episode_start, done = next_obs, False, terminated or truncated
+            returns.append(total)
+            successes.append(bool(info.get("is_success", False)))
+        wall = time.perf_counter() - t0
+    finally:
+        env.close()
+    return Demonstrations(
+        observations=np.stack(obs_rows), actions=np.stack(act_rows), rewards=np.asarray(rew_rows, np.float32),
+        episode_starts=np.asarray(starts, np.int64), returns=np.asarray(returns, np.float64),
+        successes=np.asarray(successes, bool), seeds=np.arange(int(seed), int(seed) + int(n_episodes)),
+        env_id=env_id, config=config,
+        meta={"policy": type(actor).__name__, "deterministic": deterministic, "wall_s": wall},
+    )
+
+
+def _bc_loss(model, algo: str, loss: str, obs, actions):
+    """Per-batch imitation loss of the SB3 policy on (obs, expert actions)."""
+    import torch
+
+    policy = model.policy
+    if algo == "ppo":
+        dist = policy.get_distribution(obs)
+        if loss == "nll":
+            return -dist.log_prob(actions).mean()
+        return torch.mean((dist.distribution.mean - actions) ** 2)
+    actor = policy.actor
+    if loss == "nll":
+        mean, log_std, kwargs = actor.get_action_dist_params(obs)
+        dist = actor.action_dist.proba_distribution(mean, log_std, **kwargs)
+        return -dist.log_prob(actions.clamp(-0.999, 0.999)).mean()
+    return torch.mean((actor(obs, deterministic=True) - actions) ** 2)
+
+
+def _value_loss(model, obs, targets):
+    import torch
+
+    return torch.mean((model.policy.predict_values(obs).flatten() - targets) ** 2)
+
+
+def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo", epochs: int = 50,
+                    seed: int = 0, env=None, batch_size: int = 256, learning_rate: float = 1e-3,
+                    held_out: float = 0.1, loss: str = "mse", log_std_init: float = -1.6,
+                    value_pretrain: bool = True, hyperparams: dict[str, Any] | None = None,
+                    device: str = "cpu", verbose: int = 0):
+    """Train an SB3 ``algo`` policy network to imitate ``demos``; return the SB3 model.
+
+    Args:
+        demos: :class:`Demonstrations` or the path of a saved ``.npz``.
+        algo: "ppo" | "sac" (the model type returned; use the same for ``train(init=...)``).
+        epochs: passes over the training episodes (Adam, minibatches of ``batch_size``).
+        env: the env giving the spaces (default: ``gym.make(demos.env_id, config=demos.config)``).
+        held_out: fraction of episodes held out for the validation loss (0 → none; the last
+            epoch is kept).
+        loss: "mse" (the action mean; the robust default) or "nll" (mean and std jointly).
+        log_std_init: PPO with ``loss="mse"``: the log-std set after cloning (−1.6 ≈ σ 0.2 in
+            the [-1, 1] action units), small enough that fine-tuning starts near the clone.
+        value_pretrain: PPO: also fit the value head to discounted returns-to-go (γ of the model).
+        hyperparams: SB3 constructor overrides (e.g. ``policy_kwargs``), as in :func:`agents.train`.
+
+    The model has ``model.bc_history``: per-epoch ``train_loss``, ``val_loss`` (NaN without a
+    held-out set), ``val_action_mse`` (deterministic actions against the expert's),
+    ``best_epoch``, and ``value_loss`` when the value head was fitted.
+    """
+    import torch
+
+    if isinstance(demos, str | os.PathLike):
+        demos = Demonstrations.load(demos)
+    if loss not in ("mse", "nll"):
+        raise ValueError(f"unknown loss {loss!r}: choose 'mse' or 'nll'")
+    if not isinstance(epochs, int | np.integer) or epochs < 1:
+        raise ValueError(f"epochs must be a positive integer, got {epochs!r}")
+    algo = algo.lower() if isinstance(algo, str) else algo
+    torch.manual_seed(int(seed))
+    own_env = env is None
+    env = make_env(demos.env_id, demos.config) if own_env else env
+    try:
+        model = build_model(algo, env, seed=seed, hyperparams=hyperparams, device=device)
+    finally:
+        if own_env:
+            env.close()
+    if demos.observations.shape[1:] != model.observation_space.shape:
+        raise ValueError(f"demonstrations have observations of shape {demos.observations.shape[1:]}, "
+                         f"but the env's observation space is {model.observation_space}")
+    if demos.actions.shape[1:] != model.action_space.shape:
+        raise ValueError(f"demonstrations have actions of shape {demos.actions.shape[1:]}, "
+                         f"but the env's action space is {model.action_space}")
+    train_demos, val_demos = demos.split(held_out, seed) if held_out > 0 else (demos, None)
+    policy = model.policy
+    policy.set_training_mode(True)
+    dev = policy.device
+
+    def tensors(d: Demonstrations):
+        # SAC's squashed actor works in [-1, 1]: scale the expert's actions into those units
+        actions = policy.scale_action(d.actions) if algo == "sac" else d.actions
+        return (torch.as_tensor(d.observations, dtype=torch.float32, device=dev),
+                torch.as_tensor(actions, dtype=torch.float32, device=dev))
+
+    obs_t, act_t = tensors(train_demos)
+    val = tensors(val_demos) if val_demos is not None and len(val_demos.observations) else None
+    if algo == "ppo":
+        actor_params = actor_parameters(model, include_log_std=loss == "nll")
+    else:
+        actor_params = list(policy.actor.parameters())
+    optimiser = torch.optim.Adam(actor_params, lr=learning_rate)
+    gen = torch.Generator().manual_seed(int(seed))
+    history: dict[str, Any] = {"train_loss": [], "val_loss": [], "val_action_mse": [], "loss": loss,
+                               "n_train_steps": len(obs_t), "n_val_steps": 0 if val is None else len(val[0])}
+
+    def evaluate_split(obs, act) -> tuple[float, float]:
+        """(validation loss, MSE of the deterministic env actions against the expert's)."""
+        with torch.no_grad():
+            l_val = float(_bc_loss(model, algo, loss, obs, act))
+        pred, _ = model.predict(val_demos.observations, deterministic=True)
+        return l_val, float(np.mean((pred - val_demos.actions) ** 2))
+
+    best, best_state = np.inf, None
+    for epoch in range(int(epochs)):
+        perm = torch.randperm(len(obs_t), generator=gen)
+        total, count = 0.0, 0
+        for i in range(0, len(perm), batch_size):
+            idx = perm[i:i + batch_size]
+            batch_loss = _bc_loss(model, algo, loss, obs_t[idx], act_t[idx])
+            optimiser.zero_grad()
+            batch_loss.backward()
+            optimiser.step()
+            total += float(batch_loss.detach()) * len(idx)
+            count += len(idx)
+        history["train_loss"].append(total / count)
+        if val is not None:
+            l_val, mse = evaluate_split(*val)
+        else:
+            l_val, mse = float("nan"), float("nan")
+        history["val_loss"].append(l_val)
+        history["val_action_mse"].append(mse)
+        score = l_val if val is not None else -epoch
+        if score < best:
+            best, history["best_epoch"] = score, epoch
+            best_state = {k: v.detach().clone() for k, v in policy.state_dict().items()}
+        if verbose:
+            print(f"BC epoch {epoch + 1}/{epochs}: train {history['train_loss'][-1]:.5f} val {l_val:.5f}")
+    policy.load_state_dict(best_state)
+    if algo == "ppo" and loss == "mse":
+        with torch.no_grad():
+            policy.log_std.fill_(float(log_std_init))
+    if algo == "ppo" and value_pretrain:
+        history["value_loss"] = _pretrain_value(model, train_demos, epochs, batch_size, learning_rate, gen)
+    policy.set_training_mode(False)
+    model.bc_history = history
+    return model
+
+
+def _pretrain_value(model, demos: Demonstrations, epochs: int, batch_size: int, learning_rate: float,
+                    gen) -> list[float]:
+    """Fit the PPO value head to the demonstrations' discounted returns-to-go; per-epoch MSE."""
+    import torch
+
+    policy = model.policy
+    obs = torch.as_tensor(demos.observations, dtype=torch.float32, device=policy.device)
+    targets = torch.as_tensor(demos.returns_to_go(model.gamma), dtype=torch.float32, device=policy.device)
+    params = list(policy.mlp_extractor.value_net.parameters()) + list(policy.value_net.parameters())
+    optimiser = torch.optim.Adam(params, lr=learning_rate)
+    history = []
+    for _ in range(int(epochs)):
+        perm = torch.randperm(len(obs), generator=gen)
+        total = 0.0
+        for i in range(0, len(perm), batch_size):
+            idx = perm[i:i + batch_size]
+            batch_loss = _value_loss(model, obs[idx], targets[idx])
+            optimiser.zero_grad()
+            batch_loss.backward()
+            optimiser.step()
+            total += float(batch_loss.detach()) * len(idx)
+        history.append(total / len(obs))
+    return history
