@@ -1,0 +1,97 @@
+"""``bjadwa train``: train a stable-baselines3 PPO/SAC agent, optionally warm-started by behaviour
+cloning from the planner expert.
+
+Examples::
+
+    bjadwa train --algo ppo --env bjadwa/Oncoming-v0 --timesteps 200000 --log-dir runs/ppo
+    bjadwa train --algo ppo --env bjadwa/Oncoming-v0 --timesteps 200000 --init bc --demos 100
+    bjadwa train --algo ppo --env bjadwa/Oncoming-v0 --timesteps 100000 --init runs/ppo/final_model.zip
+
+``--init PATH.zip`` loads (unpickles) that model file: only pass files you trust.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def _json_arg(text: str | None, what: str) -> dict | None:
+    """A JSON object given inline or as the path of a ``.json`` file."""
+    if text is None:
+        return None
+    path = Path(text)
+    source = path.read_text() if path.suffix == ".json" and path.is_file() else text
+    try:
+        value = json.loads(source)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"--{what}: not valid JSON ({exc}): {text!r}") from exc
+    if not isinstance(value, dict):
+        raise ValueError(f"--{what}: expected a JSON object, got {type(value).__name__}")
+    return value
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--algo", default="ppo", help="ppo | sac (default ppo)")
+    parser.add_argument("--env", default="bjadwa/Oncoming-v0", help="env id (default bjadwa/Oncoming-v0)")
+    parser.add_argument("--timesteps", type=int, default=200_000, help="total env steps (default 200000)")
+    parser.add_argument("--n-envs", type=int, default=2,
+                        help="parallel envs, SubprocVecEnv if > 1 (default 2)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--log-dir", default=None, help="output folder (default runs/<algo>-<env name>)")
+    parser.add_argument("--config", default=None, help="env config: JSON object or path of a .json file")
+    parser.add_argument("--hyperparams", default=None,
+                        help="SB3 constructor overrides: JSON object or path of a .json file")
+    parser.add_argument("--init", default=None,
+                        help="'bc' (behaviour cloning from the expert first) or a model .zip you trust")
+    parser.add_argument("--demos", type=int, default=100, help="expert episodes for --init bc (default 100)")
+    parser.add_argument("--demos-file", default=None,
+                        help="with --init bc: reuse these demonstrations (.npz) instead of collecting")
+    parser.add_argument("--bc-epochs", type=int, default=50, help="behaviour-cloning epochs (default 50)")
+    parser.add_argument("--vf-warmup", type=int, default=None,
+                        help="PPO: steps with the actor frozen first (default 20000 with --init, else 0)")
+    parser.add_argument("--eval-freq", type=int, default=10_000, help="evaluate every N steps (0: never)")
+    parser.add_argument("--eval-episodes", type=int, default=10)
+    parser.add_argument("--checkpoint-freq", type=int, default=50_000,
+                        help="checkpoint every N steps (0: never)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    from agents.training import algorithm_class, train
+
+    algorithm_class(args.algo)  # unknown algo: ValueError listing the choices, before any work
+    config = _json_arg(args.config, "config")
+    hyperparams = _json_arg(args.hyperparams, "hyperparams")
+    log_dir = Path(args.log_dir or f"runs/{args.algo}-{args.env.split('/')[-1]}")
+    init = args.init
+    if init == "bc":
+        from agents.imitation import Demonstrations, behaviour_clone, collect_demonstrations
+
+        if args.demos_file and Path(args.demos_file).is_file():
+            demos = Demonstrations.load(args.demos_file)
+            print(f"loaded {demos.n_episodes} demonstrations from {args.demos_file}")
+        else:
+            demos = collect_demonstrations(args.env, args.demos, seed=args.seed + 100_000, config=config)
+            saved = demos.save(args.demos_file or log_dir / "demos.npz")
+            print(f"collected {demos.n_episodes} expert episodes ({len(demos.observations)} steps, "
+                  f"success {demos.success_rate:.0%}) -> {saved}")
+        init = behaviour_clone(demos, algo=args.algo, epochs=args.bc_epochs, seed=args.seed,
+                               hyperparams=hyperparams)
+        hist = init.bc_history
+        log_dir.mkdir(parents=True, exist_ok=True)
+        init.save(log_dir / "bc_model.zip")
+        print(f"behaviour cloning: train loss {hist['train_loss'][0]:.4f} -> {hist['train_loss'][-1]:.4f}, "
+              f"held-out action MSE {hist['val_action_mse'][hist['best_epoch']]:.4f} "
+              f"-> {log_dir / 'bc_model.zip'}")
+    vf_warmup = args.vf_warmup
+    if vf_warmup is None:
+        vf_warmup = 20_000 if init is not None and args.algo == "ppo" else 0
+    train(args.algo, args.env, args.timesteps, n_envs=args.n_envs, seed=args.seed, log_dir=log_dir,
+          config=config, init=init, hyperparams=hyperparams, eval_freq=args.eval_freq,
+          n_eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq,
+          vf_warmup_steps=vf_warmup, progress_bar=not args.no_progress)
+    print(f"saved {log_dir / 'final_model.zip'} (best: {log_dir / 'best_model.zip'}); "
+          f"logs: {log_dir}/progress.csv, TensorBoard: tensorboard --logdir {log_dir}")
+    return 0
