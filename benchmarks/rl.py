@@ -1,0 +1,252 @@
+"""Benchmark: behaviour cloning from the planner expert and PPO fine-tuning (issue 5's goals).
+
+Goals measured here:
+
+* BC from at most 200 expert episodes reaches at least 90 % of the expert's success rate on
+  ``bjadwa/Oncoming-v0`` and ``bjadwa/Crossing-v0`` (same seeded evaluation episodes for both).
+* PPO warm-started from BC reaches the expert's success rate on Oncoming with a shorter mean time
+  to goal, within 1 M environment steps on a 2-core machine.
+
+Stages (each merges its results into ``benchmarks/results/rl.json``, so they can run apart;
+models, demonstrations and logs go to ``--work``, default ``runs/bench_rl``)::
+
+    python benchmarks/rl.py --stage bc          # demos + BC + expert/BC evaluation per scenario
+    python benchmarks/rl.py --stage finetune    # PPO from the Oncoming BC model (long: use nohup)
+    python benchmarks/rl.py --stage compare     # one table: expert, classic, BC, PPO+BC
+    python benchmarks/rl.py --quick             # every stage at a tiny budget (smoke run)
+
+The evaluation episodes use seeds ``EVAL_SEED + i``; demonstrations use seeds ``0 .. n-1`` and
+PPO's training envs ``PPO_SEED + i`` — disjoint, so no evaluation episode was seen in training.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+RESULTS = ROOT / "benchmarks" / "results"
+SCENARIOS = ("bjadwa/Oncoming-v0", "bjadwa/Crossing-v0")
+FINETUNE_ENV = "bjadwa/Oncoming-v0"
+EVAL_SEED = 10_000
+DEMO_SEED = 0
+PPO_SEED = 20_000
+
+#: PPO fine-tuning settings: a smaller step size and clip range than from scratch, a
+#: frozen-actor warm-up for the critic, and the BC log-std (σ ≈ 0.2), so that the first updates
+#: refine the cloned behaviour instead of overwriting it.
+FINETUNE_HYPERPARAMS = {"learning_rate": 1e-4, "clip_range": 0.1, "n_steps": 2048, "batch_size": 256,
+                        "n_epochs": 5, "ent_coef": 0.0, "target_kl": 0.02}
+
+
+def short(env_id: str) -> str:
+    return env_id.split("/")[-1].split("-")[0]
+
+
+def load_results(path: Path) -> dict:
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
+def save_results(path: Path, results: dict) -> None:
+    results["machine"] = {"cpus": os.cpu_count(), "python": platform.python_version(),
+                          "platform": platform.platform()}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(results, indent=2, default=float) + "\n")
+
+
+def evaluate_specs(specs: dict, env_id: str, n_episodes: int) -> dict[str, dict]:
+    """Evaluate policies with the expert helper's :func:`agents.evaluation.compare`.
+
+    Returns name -> summary metrics (success rate, at-fault collisions, mean time to goal, ...).
+    """
+    from agents.evaluation import compare
+
+    table = compare(specs, env_id, n_episodes=n_episodes, seed=EVAL_SEED)
+    return summaries_of(table)
+
+
+def summaries_of(table) -> dict[str, dict]:
+    """name -> {metric: value} from what ``compare`` returns."""
+    if isinstance(table, dict):
+        return {name: dict(row) if not hasattr(row, "summary") else dict(row.summary())
+                for name, row in table.items()}
+    raise TypeError(f"unexpected compare() result {type(table).__name__}")
+
+
+def stage_bc(args, results: dict) -> None:
+    from agents.imitation import Demonstrations, behaviour_clone, collect_demonstrations
+
+    out = results.setdefault("bc", {})
+    for env_id in args.scenarios:
+        name = short(env_id)
+        work = args.work / name
+        work.mkdir(parents=True, exist_ok=True)
+        demo_path = work / f"demos_{args.demos}.npz"
+        t0 = time.perf_counter()
+        if demo_path.is_file():
+            demos = Demonstrations.load(demo_path)
+            collect_s = demos.meta.get("wall_s", float("nan"))
+        else:
+            demos = collect_demonstrations(env_id, args.demos, seed=DEMO_SEED)
+            demos.save(demo_path)
+            collect_s = time.perf_counter() - t0
+        print(f"[{name}] {demos.n_episodes} demos, {len(demos.observations)} steps, expert success "
+              f"{demos.success_rate:.0%} ({collect_s:.0f} s)", flush=True)
+        t0 = time.perf_counter()
+        model = behaviour_clone(demos, algo="ppo", epochs=args.bc_epochs, seed=0)
+        bc_s = time.perf_counter() - t0
+        model.save(work / "bc_model.zip")
+        hist = model.bc_history
+        t0 = time.perf_counter()
+        specs = {"expert": "expert", "bc": str(work / "bc_model.zip")}
+        table = evaluate_specs(specs, env_id, args.eval_episodes)
+        eval_s = time.perf_counter() - t0
+        expert, bc = table["expert"], table["bc"]
+        ratio = bc["success_rate"] / expert["success_rate"] if expert["success_rate"] > 0 else float("nan")
+        out[name] = {
+            "env_id": env_id, "demo_episodes": demos.n_episodes, "demo_steps": int(len(demos.observations)),
+            "demo_success_rate": demos.success_rate, "bc_epochs": args.bc_epochs,
+            "bc_train_loss": hist["train_loss"], "bc_val_loss": hist["val_loss"],
+            "bc_val_action_mse": hist["val_action_mse"], "bc_best_epoch": hist["best_epoch"],
+            "eval_episodes": args.eval_episodes, "expert": expert, "bc": bc,
+            "bc_over_expert_success": ratio, "goal_met": bool(ratio >= 0.9),
+            "wall_s": {"collect": collect_s, "behaviour_clone": bc_s, "evaluate": eval_s},
+        }
+        print(f"[{name}] expert success {expert['success_rate']:.2f}, BC {bc['success_rate']:.2f} "
+              f"(ratio {ratio:.2f}); BC {bc_s:.0f} s", flush=True)
+        save_results(args.out, results)
+    plot_bc_losses(results["bc"], RESULTS / "rl_bc_loss.png")
+
+
+def stage_finetune(args, results: dict) -> None:
+    from agents.training import load_policy, make_env, train
+
+    name = short(FINETUNE_ENV)
+    bc_path = args.work / name / "bc_model.zip"
+    if not bc_path.is_file():
+        raise SystemExit(f"{bc_path} missing: run --stage bc first")
+    env = make_env(FINETUNE_ENV)
+    bc = load_policy(bc_path, env)
+    env.close()
+    runs = {"ppo_bc": dict(init=bc, vf_warmup_steps=args.vf_warmup, hyperparams=FINETUNE_HYPERPARAMS)}
+    if args.scratch:
+        runs["ppo_scratch"] = dict(init=None, vf_warmup_steps=0, hyperparams=None)
+    out = results.setdefault("finetune", {})
+    for run, kwargs in runs.items():
+        log_dir = args.work / name / run
+        t0 = time.perf_counter()
+        train("ppo", FINETUNE_ENV, args.ppo_steps, n_envs=args.n_envs, seed=PPO_SEED, log_dir=log_dir,
+              eval_freq=args.eval_freq, n_eval_episodes=args.curve_episodes, checkpoint_freq=100_000,
+              progress_bar=False, verbose=0, **kwargs)
+        wall = time.perf_counter() - t0
+        from agents.training import read_learning_curve
+
+        curve = read_learning_curve(log_dir)
+        out[run] = {"env_id": FINETUNE_ENV, "total_timesteps": args.ppo_steps, "n_envs": args.n_envs,
+                    "wall_s": wall, "steps_per_s": args.ppo_steps / wall,
+                    "hyperparams": kwargs["hyperparams"], "vf_warmup_steps": kwargs["vf_warmup_steps"],
+                    "curve": {k: v.tolist() for k, v in curve.items()}}
+        print(f"[{run}] {args.ppo_steps} steps in {wall:.0f} s; final eval success "
+              f"{curve['success_rate'][-1]:.2f}", flush=True)
+        save_results(args.out, results)
+    plot_curves(args, results)
+
+
+def stage_compare(args, results: dict) -> None:
+    out = results.setdefault("compare", {})
+    for env_id in args.scenarios:
+        name = short(env_id)
+        work = args.work / name
+        specs = {"expert": "expert", "classic": "classic"}
+        for label, path in (("bc", work / "bc_model.zip"), ("ppo_bc", work / "ppo_bc" / "final_model.zip"),
+                            ("ppo_bc_best", work / "ppo_bc" / "best_model.zip"),
+                            ("ppo_scratch", work / "ppo_scratch" / "final_model.zip")):
+            if path.is_file():
+                specs[label] = str(path)
+        t0 = time.perf_counter()
+        out[name] = {"env_id": env_id, "eval_episodes": args.eval_episodes, "eval_seed": EVAL_SEED,
+                     "table": evaluate_specs(specs, env_id, args.eval_episodes),
+                     "wall_s": time.perf_counter() - t0}
+        save_results(args.out, results)
+        print(f"[{name}] " + json.dumps(out[name]["table"], default=float), flush=True)
+
+
+def plot_bc_losses(bc: dict, path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    for i, (name, row) in enumerate(bc.items()):
+        ax.plot(row["bc_train_loss"], color=f"C{i}", label=f"{name} train")
+        ax.plot(row["bc_val_loss"], color=f"C{i}", linestyle="--", label=f"{name} held-out")
+    ax.set(xlabel="epoch", ylabel="action MSE", yscale="log", title="Behaviour cloning loss")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_curves(args, results: dict) -> None:
+    import matplotlib.pyplot as plt
+
+    from agents.training import plot_learning_curves
+
+    name = short(FINETUNE_ENV)
+    runs = {run: args.work / name / run for run in results.get("finetune", {})
+            if (args.work / name / run / "eval" / "evaluations.npz").is_file()}
+    refs = {}
+    bc = results.get("bc", {}).get(name)
+    if bc:
+        refs = {"expert": bc["expert"]["success_rate"], "BC (start)": bc["bc"]["success_rate"]}
+    fig = plot_learning_curves(runs, RESULTS / "rl_learning_curves.png", references=refs,
+                               title=f"PPO on {FINETUNE_ENV}: evaluation every {args.eval_freq} steps")
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--stage", choices=("bc", "finetune", "compare", "all"), default="all")
+    parser.add_argument("--quick", action="store_true", help="tiny budgets (smoke run)")
+    parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
+    parser.add_argument("--demos", type=int, default=200, help="expert episodes for BC (goal: <= 200)")
+    parser.add_argument("--bc-epochs", type=int, default=60)
+    parser.add_argument("--eval-episodes", type=int, default=100)
+    parser.add_argument("--ppo-steps", type=int, default=1_000_000)
+    parser.add_argument("--n-envs", type=int, default=2)
+    parser.add_argument("--vf-warmup", type=int, default=20_000)
+    parser.add_argument("--eval-freq", type=int, default=25_000)
+    parser.add_argument("--curve-episodes", type=int, default=20)
+    parser.add_argument("--scratch", action="store_true", help="also train PPO from scratch (same budget)")
+    parser.add_argument("--work", type=Path, default=ROOT / "runs" / "bench_rl")
+    parser.add_argument("--out", type=Path, default=RESULTS / "rl.json")
+    args = parser.parse_args(argv)
+    if args.quick:
+        args.demos, args.bc_epochs, args.eval_episodes = 4, 3, 3
+        args.ppo_steps, args.vf_warmup, args.eval_freq, args.curve_episodes = 4096, 1024, 2048, 2
+        args.work = args.work.with_name(args.work.name + "_quick")
+        args.out = args.out.with_name(args.out.stem + "_quick.json")
+    results = load_results(args.out)
+    command = " ".join(["python", "benchmarks/rl.py", *(sys.argv[1:] if argv is None else argv)])
+    results.setdefault("commands", {})[args.stage] = command
+    stages = ("bc", "finetune", "compare") if args.stage == "all" else (args.stage,)
+    for stage in stages:
+        t0 = time.perf_counter()
+        {"bc": stage_bc, "finetune": stage_finetune, "compare": stage_compare}[stage](args, results)
+        results.setdefault("stage_wall_s", {})[stage] = time.perf_counter() - t0
+        save_results(args.out, results)
+    return 0
+
+
+if __name__ == "__main__":
+    np.set_printoptions(precision=3)
+    sys.exit(main())
