@@ -171,6 +171,8 @@ def _learn(model, total_timesteps: int, vf_warmup_steps: int, callback, progress
             model.learn(warm, callback=callback, progress_bar=progress_bar)
             for p in actor:
                 p.requires_grad_(True)
+            if model.num_timesteps < warm:  # a callback stopped training during the warm-up
+                return
             remaining -= warm
         if remaining > 0:
             model.learn(remaining, callback=callback, progress_bar=progress_bar,
@@ -181,7 +183,7 @@ def train(algo: str, env_id: str, total_timesteps: int, n_envs: int = 2, seed: i
           log_dir: str | os.PathLike = "runs/rl", config: dict[str, Any] | None = None, init=None,
           hyperparams: dict[str, Any] | None = None, eval_freq: int = 10_000,
           n_eval_episodes: int = 10, checkpoint_freq: int = 50_000, vf_warmup_steps: int = 0,
-          progress_bar: bool = True, verbose: int = 1, device: str = "cpu"):
+          callback_after_eval=None, progress_bar: bool = True, verbose: int = 1, device: str = "cpu"):
     """Train a stable-baselines3 ``algo`` ("ppo" | "sac") on ``env_id`` and return the model.
 
     Args:
@@ -203,6 +205,8 @@ def train(algo: str, env_id: str, total_timesteps: int, n_envs: int = 2, seed: i
         vf_warmup_steps: PPO only: first train this many steps with the actor frozen, so the
             value function fits the initial policy before policy-gradient updates can erode it
             (useful with ``init``).
+        callback_after_eval: an SB3 callback run after each evaluation (its ``parent`` is the
+            ``EvalCallback``); returning False stops training (e.g. ``StopTrainingOnRewardThreshold``).
         progress_bar: SB3's tqdm/rich progress bar.
     """
     cls = algorithm_class(algo)
@@ -235,7 +239,7 @@ def train(algo: str, env_id: str, total_timesteps: int, n_envs: int = 2, seed: i
         callbacks.append(EvalCallback(
             eval_env, n_eval_episodes=n_eval_episodes, eval_freq=max(1, eval_freq // n_envs),
             log_path=str(log_dir / "eval"), best_model_save_path=str(log_dir), deterministic=True,
-            verbose=verbose,
+            verbose=verbose, callback_after_eval=callback_after_eval,
         ))
     if checkpoint_freq:
         callbacks.append(CheckpointCallback(max(1, checkpoint_freq // n_envs),
