@@ -93,8 +93,11 @@ def make_env(env_id: str, config: dict[str, Any] | None = None, **kwargs: Any) -
 
 
 def make_vec_env(env_id: str, n_envs: int, seed: int, config: dict[str, Any] | None = None,
-                 monitor_dir: str | None = None):
+                 monitor_dir: str | None = None, vec_env: str = "subproc"):
     """SB3 vectorised env: ``SubprocVecEnv`` for ``n_envs > 1``, ``DummyVecEnv`` for one.
+
+    ``vec_env="dummy"`` steps several envs in this process instead: faster when one env step
+    is much cheaper than the inter-process round trip (see the README's throughput table).
 
     Env ``i`` is seeded with ``seed + i`` (SB3's ``make_vec_env`` convention) and wrapped in
     ``Monitor`` so episode returns, lengths and ``is_success`` reach the logger.
@@ -104,10 +107,12 @@ def make_vec_env(env_id: str, n_envs: int, seed: int, config: dict[str, Any] | N
 
     if not isinstance(n_envs, int | np.integer) or n_envs < 1:
         raise ValueError(f"n_envs must be a positive integer, got {n_envs!r}")
+    if vec_env not in ("subproc", "dummy"):
+        raise ValueError(f"unknown vec_env {vec_env!r}: choose 'subproc' or 'dummy'")
     factory = functools.partial(make_env, env_id, config)
     return sb3_make_vec_env(
         factory, n_envs=int(n_envs), seed=int(seed), monitor_dir=monitor_dir,
-        vec_env_cls=SubprocVecEnv if n_envs > 1 else DummyVecEnv,
+        vec_env_cls=SubprocVecEnv if n_envs > 1 and vec_env == "subproc" else DummyVecEnv,
     )
 
 
@@ -183,7 +188,8 @@ def train(algo: str, env_id: str, total_timesteps: int, n_envs: int = 2, seed: i
           log_dir: str | os.PathLike = "runs/rl", config: dict[str, Any] | None = None, init=None,
           hyperparams: dict[str, Any] | None = None, eval_freq: int = 10_000,
           n_eval_episodes: int = 10, checkpoint_freq: int = 50_000, vf_warmup_steps: int = 0,
-          callback_after_eval=None, progress_bar: bool = True, verbose: int = 1, device: str = "cpu"):
+          callback_after_eval=None, vec_env: str = "subproc", torch_threads: int | None = 1,
+          progress_bar: bool = True, verbose: int = 1, device: str = "cpu"):
     """Train a stable-baselines3 ``algo`` ("ppo" | "sac") on ``env_id`` and return the model.
 
     Args:
@@ -207,6 +213,9 @@ def train(algo: str, env_id: str, total_timesteps: int, n_envs: int = 2, seed: i
             (useful with ``init``).
         callback_after_eval: an SB3 callback run after each evaluation (its ``parent`` is the
             ``EvalCallback``); returning False stops training (e.g. ``StopTrainingOnRewardThreshold``).
+        vec_env: "subproc" (``SubprocVecEnv``, the default) or "dummy" (``DummyVecEnv``).
+        torch_threads: ``torch.set_num_threads`` for the learner (None: leave torch's default).
+            One thread is fastest for these small MLPs on a machine the env workers share.
         progress_bar: SB3's tqdm/rich progress bar.
     """
     cls = algorithm_class(algo)
@@ -218,9 +227,13 @@ def train(algo: str, env_id: str, total_timesteps: int, n_envs: int = 2, seed: i
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
     from stable_baselines3.common.logger import configure
 
+    if torch_threads is not None:
+        import torch
+
+        torch.set_num_threads(int(torch_threads))
     log_dir = Path(log_dir)
     log_dir.mkdir(parents=True, exist_ok=True)
-    env = make_vec_env(env_id, n_envs, seed, config, monitor_dir=str(log_dir / "monitor"))
+    env = make_vec_env(env_id, n_envs, seed, config, monitor_dir=str(log_dir / "monitor"), vec_env=vec_env)
     eval_env = make_vec_env(env_id, 1, seed + 10_000, config)
     params = resolve_hyperparams(algo, hyperparams)
     init_name = None if init is None else (str(init) if isinstance(init, str | os.PathLike)
@@ -247,7 +260,7 @@ def train(algo: str, env_id: str, total_timesteps: int, n_envs: int = 2, seed: i
     callback = CallbackList(callbacks)
     meta = {"algo": algo, "env_id": env_id, "total_timesteps": int(total_timesteps), "n_envs": n_envs,
             "seed": seed, "config": config, "init": init_name, "hyperparams": params,
-            "vf_warmup_steps": vf_warmup_steps}
+            "vf_warmup_steps": vf_warmup_steps, "vec_env": vec_env}
     (log_dir / "run.json").write_text(json.dumps(meta, indent=2, default=str))
     try:
         _learn(model, int(total_timesteps), int(vf_warmup_steps), callback, progress_bar)

@@ -56,11 +56,18 @@ def load_results(path: Path) -> dict:
     return json.loads(path.read_text()) if path.is_file() else {}
 
 
-def save_results(path: Path, results: dict) -> None:
+def record(path: Path, section: str, name: str, value) -> dict:
+    """Set ``results[section][name] = value`` in the JSON file (re-read first, so stages running
+    in separate processes do not overwrite each other's entries); return the whole results."""
+    results = load_results(path)
+    results.setdefault(section, {})[name] = value
     results["machine"] = {"cpus": os.cpu_count(), "python": platform.python_version(),
                           "platform": platform.platform()}
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(results, indent=2, default=float) + "\n")
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(results, indent=2, default=float) + "\n")
+    tmp.replace(path)
+    return results
 
 
 def evaluate_specs(specs: dict, env_id: str, n_episodes: int) -> dict[str, dict]:
@@ -82,10 +89,9 @@ def summaries_of(table) -> dict[str, dict]:
     raise TypeError(f"unexpected compare() result {type(table).__name__}")
 
 
-def stage_bc(args, results: dict) -> None:
+def stage_bc(args) -> None:
     from agents.imitation import Demonstrations, behaviour_clone, collect_demonstrations
 
-    out = results.setdefault("bc", {})
     for env_id in args.scenarios:
         name = short(env_id)
         work = args.work / name
@@ -112,7 +118,7 @@ def stage_bc(args, results: dict) -> None:
         eval_s = time.perf_counter() - t0
         expert, bc = table["expert"], table["bc"]
         ratio = bc["success_rate"] / expert["success_rate"] if expert["success_rate"] > 0 else float("nan")
-        out[name] = {
+        results = record(args.out, "bc", name, {
             "env_id": env_id, "demo_episodes": demos.n_episodes, "demo_steps": int(len(demos.observations)),
             "demo_success_rate": demos.success_rate, "bc_epochs": args.bc_epochs,
             "bc_train_loss": hist["train_loss"], "bc_val_loss": hist["val_loss"],
@@ -120,49 +126,78 @@ def stage_bc(args, results: dict) -> None:
             "eval_episodes": args.eval_episodes, "expert": expert, "bc": bc,
             "bc_over_expert_success": ratio, "goal_met": bool(ratio >= 0.9),
             "wall_s": {"collect": collect_s, "behaviour_clone": bc_s, "evaluate": eval_s},
-        }
+        })
         print(f"[{name}] expert success {expert['success_rate']:.2f}, BC {bc['success_rate']:.2f} "
               f"(ratio {ratio:.2f}); BC {bc_s:.0f} s", flush=True)
-        save_results(args.out, results)
-    plot_bc_losses(results["bc"], RESULTS / "rl_bc_loss.png")
+    plot_bc_losses(results["bc"], args.out.with_name(args.out.stem + "_bc_loss.png"))
 
 
-def stage_finetune(args, results: dict) -> None:
-    from agents.training import load_policy, make_env, train
+def reached_expert(success_rate: float, time_to_goal: float, dt: float):
+    """A ``callback_after_eval`` that stops training once an evaluation matches the expert's
+    success rate with a shorter mean time to goal (over the successful episodes)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class ReachedExpert(BaseCallback):
+        def _on_step(self) -> bool:
+            ev = self.parent
+            successes = np.asarray(ev.evaluations_successes[-1], dtype=bool)
+            lengths = np.asarray(ev.evaluations_length[-1], dtype=float)
+            if not successes.any() or successes.mean() < success_rate:
+                return True
+            return not lengths[successes].mean() * dt < time_to_goal
+
+    return ReachedExpert()
+
+
+def run_ppo(args, run: str, init, vf_warmup: int, hyperparams, stop=None) -> None:
+    """Train PPO on :data:`FINETUNE_ENV` and record wall time, throughput and the learning curve."""
+    from agents.training import read_learning_curve, train
+
+    name = short(FINETUNE_ENV)
+    log_dir = args.work / name / run
+    t0 = time.perf_counter()
+    model = train("ppo", FINETUNE_ENV, args.ppo_steps, n_envs=args.n_envs, seed=PPO_SEED, log_dir=log_dir,
+                  init=init, vf_warmup_steps=vf_warmup, hyperparams=hyperparams, eval_freq=args.eval_freq,
+                  n_eval_episodes=args.curve_episodes, checkpoint_freq=100_000, callback_after_eval=stop,
+                  vec_env=args.vec_env, progress_bar=False, verbose=0)
+    wall = time.perf_counter() - t0
+    curve = read_learning_curve(log_dir)
+    results = record(args.out, "ppo", run, {
+        "env_id": FINETUNE_ENV, "budget_timesteps": args.ppo_steps, "timesteps": int(model.num_timesteps),
+        "stopped_early": bool(model.num_timesteps < args.ppo_steps), "n_envs": args.n_envs,
+        "vec_env": args.vec_env, "wall_s": wall, "steps_per_s": model.num_timesteps / wall,
+        "hyperparams": hyperparams, "vf_warmup_steps": vf_warmup,
+        "curve": {k: v.tolist() for k, v in curve.items()},
+    })
+    print(f"[{run}] {model.num_timesteps} steps in {wall:.0f} s; last eval success "
+          f"{curve['success_rate'][-1]:.2f}", flush=True)
+    plot_curves(args, results)
+
+
+def stage_scratch(args) -> None:
+    run_ppo(args, "ppo_scratch", init=None, vf_warmup=0, hyperparams=None)
+
+
+def stage_finetune(args) -> None:
+    from agents.training import load_policy, make_env
 
     name = short(FINETUNE_ENV)
     bc_path = args.work / name / "bc_model.zip"
     if not bc_path.is_file():
         raise SystemExit(f"{bc_path} missing: run --stage bc first")
     env = make_env(FINETUNE_ENV)
+    dt = float(env.unwrapped.dt) if hasattr(env.unwrapped, "dt") else 0.1
     bc = load_policy(bc_path, env)
     env.close()
-    runs = {"ppo_bc": dict(init=bc, vf_warmup_steps=args.vf_warmup, hyperparams=FINETUNE_HYPERPARAMS)}
-    if args.scratch:
-        runs["ppo_scratch"] = dict(init=None, vf_warmup_steps=0, hyperparams=None)
-    out = results.setdefault("finetune", {})
-    for run, kwargs in runs.items():
-        log_dir = args.work / name / run
-        t0 = time.perf_counter()
-        train("ppo", FINETUNE_ENV, args.ppo_steps, n_envs=args.n_envs, seed=PPO_SEED, log_dir=log_dir,
-              eval_freq=args.eval_freq, n_eval_episodes=args.curve_episodes, checkpoint_freq=100_000,
-              progress_bar=False, verbose=0, **kwargs)
-        wall = time.perf_counter() - t0
-        from agents.training import read_learning_curve
-
-        curve = read_learning_curve(log_dir)
-        out[run] = {"env_id": FINETUNE_ENV, "total_timesteps": args.ppo_steps, "n_envs": args.n_envs,
-                    "wall_s": wall, "steps_per_s": args.ppo_steps / wall,
-                    "hyperparams": kwargs["hyperparams"], "vf_warmup_steps": kwargs["vf_warmup_steps"],
-                    "curve": {k: v.tolist() for k, v in curve.items()}}
-        print(f"[{run}] {args.ppo_steps} steps in {wall:.0f} s; final eval success "
-              f"{curve['success_rate'][-1]:.2f}", flush=True)
-        save_results(args.out, results)
-    plot_curves(args, results)
+    expert = load_results(args.out).get("bc", {}).get(name, {}).get("expert")
+    stop = None
+    if expert and args.stop_at_expert:
+        stop = reached_expert(expert["success_rate"], expert["time_to_goal"], dt)
+    run_ppo(args, "ppo_bc", init=bc, vf_warmup=args.vf_warmup, hyperparams=FINETUNE_HYPERPARAMS,
+            stop=stop)
 
 
-def stage_compare(args, results: dict) -> None:
-    out = results.setdefault("compare", {})
+def stage_compare(args) -> None:
     for env_id in args.scenarios:
         name = short(env_id)
         work = args.work / name
@@ -173,11 +208,11 @@ def stage_compare(args, results: dict) -> None:
             if path.is_file():
                 specs[label] = str(path)
         t0 = time.perf_counter()
-        out[name] = {"env_id": env_id, "eval_episodes": args.eval_episodes, "eval_seed": EVAL_SEED,
-                     "table": evaluate_specs(specs, env_id, args.eval_episodes),
-                     "wall_s": time.perf_counter() - t0}
-        save_results(args.out, results)
-        print(f"[{name}] " + json.dumps(out[name]["table"], default=float), flush=True)
+        table = evaluate_specs(specs, env_id, args.eval_episodes)
+        record(args.out, "compare", name, {"env_id": env_id, "eval_episodes": args.eval_episodes,
+                                           "eval_seed": EVAL_SEED, "table": table,
+                                           "wall_s": time.perf_counter() - t0})
+        print(f"[{name}] " + json.dumps(table, default=float), flush=True)
 
 
 def plot_bc_losses(bc: dict, path: Path) -> None:
@@ -201,13 +236,14 @@ def plot_curves(args, results: dict) -> None:
     from agents.training import plot_learning_curves
 
     name = short(FINETUNE_ENV)
-    runs = {run: args.work / name / run for run in results.get("finetune", {})
+    runs = {run: args.work / name / run for run in results.get("ppo", {})
             if (args.work / name / run / "eval" / "evaluations.npz").is_file()}
     refs = {}
     bc = results.get("bc", {}).get(name)
     if bc:
         refs = {"expert": bc["expert"]["success_rate"], "BC (start)": bc["bc"]["success_rate"]}
-    fig = plot_learning_curves(runs, RESULTS / "rl_learning_curves.png", references=refs,
+    png = args.out.with_name(args.out.stem + "_learning_curves.png")
+    fig = plot_learning_curves(runs, png, references=refs,
                                title=f"PPO on {FINETUNE_ENV}: evaluation every {args.eval_freq} steps")
     plt.close(fig)
 
@@ -215,7 +251,7 @@ def plot_curves(args, results: dict) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--stage", choices=("bc", "finetune", "compare", "all"), default="all")
+    parser.add_argument("--stage", choices=("bc", "scratch", "finetune", "compare", "all"), default="all")
     parser.add_argument("--quick", action="store_true", help="tiny budgets (smoke run)")
     parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
     parser.add_argument("--demos", type=int, default=200, help="expert episodes for BC (goal: <= 200)")
@@ -226,7 +262,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--vf-warmup", type=int, default=20_000)
     parser.add_argument("--eval-freq", type=int, default=25_000)
     parser.add_argument("--curve-episodes", type=int, default=20)
-    parser.add_argument("--scratch", action="store_true", help="also train PPO from scratch (same budget)")
+    parser.add_argument("--vec-env", choices=("subproc", "dummy"), default="dummy",
+                        help="SB3 VecEnv for PPO (dummy is faster for this cheap env: see README)")
+    parser.add_argument("--no-stop", dest="stop_at_expert", action="store_false",
+                        help="fine-tune for the whole budget instead of stopping once the expert is matched")
     parser.add_argument("--work", type=Path, default=ROOT / "runs" / "bench_rl")
     parser.add_argument("--out", type=Path, default=RESULTS / "rl.json")
     args = parser.parse_args(argv)
@@ -234,16 +273,15 @@ def main(argv: list[str] | None = None) -> int:
         args.demos, args.bc_epochs, args.eval_episodes = 4, 3, 3
         args.ppo_steps, args.vf_warmup, args.eval_freq, args.curve_episodes = 4096, 1024, 2048, 2
         args.work = args.work.with_name(args.work.name + "_quick")
-        args.out = args.out.with_name(args.out.stem + "_quick.json")
-    results = load_results(args.out)
+        args.out = args.work / "rl_quick.json"  # smoke results stay out of benchmarks/results
     command = " ".join(["python", "benchmarks/rl.py", *(sys.argv[1:] if argv is None else argv)])
-    results.setdefault("commands", {})[args.stage] = command
-    stages = ("bc", "finetune", "compare") if args.stage == "all" else (args.stage,)
+    stages = ("bc", "scratch", "finetune", "compare") if args.stage == "all" else (args.stage,)
+    run = {"bc": stage_bc, "scratch": stage_scratch, "finetune": stage_finetune, "compare": stage_compare}
     for stage in stages:
         t0 = time.perf_counter()
-        {"bc": stage_bc, "finetune": stage_finetune, "compare": stage_compare}[stage](args, results)
-        results.setdefault("stage_wall_s", {})[stage] = time.perf_counter() - t0
-        save_results(args.out, results)
+        run[stage](args)
+        record(args.out, "stage_wall_s", stage, time.perf_counter() - t0)
+        record(args.out, "commands", stage, command)
     return 0
 
 
