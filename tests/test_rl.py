@@ -185,3 +185,21 @@ def test_import_agents_does_not_import_torch():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          cwd=Path(__file__).resolve().parents[1])
     assert out.stdout.strip() == "behaviour_clone"
+
+
+def test_ppo_on_a_bjadwa_scenario_with_its_config(tmp_path):
+    pytest.importorskip("bjadwa_env")
+    config = {"observation": {"lidar_beams": 8}}
+    train("ppo", "bjadwa/Oncoming-v0", total_timesteps=512, n_envs=2, seed=0, log_dir=tmp_path, config=config,
+          hyperparams=TINY_PPO, eval_freq=512, n_eval_episodes=1, checkpoint_freq=0, progress_bar=False,
+          verbose=0)
+    curve = read_learning_curve(tmp_path)
+    assert curve["success_rate"].shape == (1,) and np.isfinite(curve["success_rate"]).all()
+    from agents.training import make_env
+
+    small, default = make_env("bjadwa/Oncoming-v0", config), make_env("bjadwa/Oncoming-v0")
+    model = load_policy(tmp_path / "final_model.zip", small)
+    obs, _ = small.reset(seed=0)
+    assert small.action_space.contains(model.predict(obs, deterministic=True)[0])
+    with pytest.raises(ValueError, match="observation space"):  # 8 lidar beams vs the default
+        load_policy(tmp_path / "final_model.zip", default)
