@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.training import actor_parameters, build_model, make_env
+from agents.training import actor_parameters, build_model, make_env, set_torch_threads
 
 
 @dataclass
@@ -238,7 +238,7 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
                     seed: int = 0, env=None, batch_size: int = 256, learning_rate: float = 1e-3,
                     held_out: float = 0.1, loss: str = "mse", log_std_init: float = -1.6,
                     value_pretrain: bool = True, hyperparams: dict[str, Any] | None = None,
-                    device: str = "cpu", verbose: int = 0):
+                    torch_threads: int | None = 1, device: str = "cpu", verbose: int = 0):
     """Train an SB3 ``algo`` policy network to imitate ``demos``; return the SB3 model.
 
     Args:
@@ -253,6 +253,7 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
             the [-1, 1] action units), small enough that fine-tuning starts near the clone.
         value_pretrain: PPO: also fit the value head to discounted returns-to-go (γ of the model).
         hyperparams: SB3 constructor overrides (e.g. ``policy_kwargs``), as in :func:`agents.train`.
+        torch_threads: ``torch.set_num_threads`` (None: torch's default).
 
     The model has ``model.bc_history``: per-epoch ``train_loss``, ``val_loss`` (NaN without a
     held-out set), ``val_action_mse`` (deterministic actions against the expert's),
@@ -267,6 +268,7 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
     if not isinstance(epochs, int | np.integer) or epochs < 1:
         raise ValueError(f"epochs must be a positive integer, got {epochs!r}")
     algo = algo.lower() if isinstance(algo, str) else algo
+    set_torch_threads(torch_threads)
     torch.manual_seed(int(seed))
     own_env = env is None
     env = make_env(demos.env_id, demos.config) if own_env else env

@@ -133,6 +133,15 @@ def build_model(algo: str, env, seed: int = 0, hyperparams: dict[str, Any] | Non
                **resolve_hyperparams(algo, hyperparams))
 
 
+def set_torch_threads(n: int | None) -> None:
+    """``torch.set_num_threads(n)`` unless ``n`` is None (small MLPs run fastest on one thread
+    when env workers share the cores)."""
+    if n is not None:
+        import torch
+
+        torch.set_num_threads(int(n))
+
+
 def actor_parameters(model, include_log_std: bool = True) -> list:
     """The parameters of a PPO policy's actor: the policy MLP, the action head (and its log-std)."""
     import torch
@@ -227,10 +236,7 @@ def train(algo: str, env_id: str, total_timesteps: int, n_envs: int = 2, seed: i
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
     from stable_baselines3.common.logger import configure
 
-    if torch_threads is not None:
-        import torch
-
-        torch.set_num_threads(int(torch_threads))
+    set_torch_threads(torch_threads)
     log_dir = Path(log_dir)
     log_dir.mkdir(parents=True, exist_ok=True)
     env = make_vec_env(env_id, n_envs, seed, config, monitor_dir=str(log_dir / "monitor"), vec_env=vec_env)
