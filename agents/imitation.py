@@ -113,6 +113,25 @@ class Demonstrations:
             env_id=self.env_id, config=self.config, meta=dict(self.meta),
         )
 
+    @classmethod
+    def concatenate(cls, parts: list[Demonstrations]) -> Demonstrations:
+        """One set from several (same env and spaces), e.g. DAgger's aggregated rounds."""
+        if not parts:
+            raise ValueError("concatenate needs at least one Demonstrations")
+        offsets = np.cumsum([0] + [len(p.observations) for p in parts[:-1]])
+        return cls(
+            observations=np.concatenate([p.observations for p in parts]),
+            actions=np.concatenate([p.actions for p in parts]),
+            rewards=np.concatenate([p.rewards for p in parts]),
+            episode_starts=np.concatenate([p.episode_starts + o
+                                           for p, o in zip(parts, offsets, strict=True)]),
+            returns=np.concatenate([p.returns for p in parts]),
+            successes=np.concatenate([p.successes for p in parts]),
+            seeds=np.concatenate([p.seeds for p in parts]),
+            env_id=parts[0].env_id, config=parts[0].config,
+            meta={"parts": [p.meta for p in parts]},
+        )
+
     def split(self, held_out: float, seed: int = 0) -> tuple[Demonstrations, Demonstrations]:
         """(train, validation) split by whole episodes; ``held_out`` is the validation fraction."""
         if not 0.0 <= held_out < 1.0:
@@ -166,7 +185,8 @@ def _resolve_policy(policy, env):
 
 
 def collect_demonstrations(env_id: str, n_episodes: int, seed: int = 0, config: dict[str, Any] | None = None,
-                           policy=None, deterministic: bool = True) -> Demonstrations:
+                           policy=None, deterministic: bool = True, action_noise: float = 0.0,
+                           driver=None, driver_fraction: float = 1.0) -> Demonstrations:
     """Record ``n_episodes`` episodes of ``policy`` (default: ``ExpertPolicy``) on ``env_id``.
 
     Episode ``i`` starts from ``env.reset(seed=seed + i)``, so the same arguments give the same
@@ -174,10 +194,26 @@ def collect_demonstrations(env_id: str, n_episodes: int, seed: int = 0, config: 
     ``predict(obs, state, episode_start, deterministic) -> (action, state)`` or a factory called
     with the env (``ExpertPolicy`` needs the env: it reads the map and movers through
     ``env.unwrapped``, which is privileged information the learner does not get).
+
+    The recorded label is always ``policy``'s action. Two options widen the states it is asked
+    about beyond its own trajectories (against the compounding errors of plain cloning):
+
+    * ``action_noise`` (DART, Laskey et al. 2017): the env executes the label plus Gaussian noise
+      of this standard deviation (in action units, then clipped to the action space).
+    * ``driver`` (DAgger, Ross et al. 2011): an SB3 model/policy whose deterministic action is
+      executed instead of the label on a ``driver_fraction`` of the steps (drawn per step).
+    The noise and the mixing draw from ``np.random.default_rng(seed)``, so they are reproducible.
+    ``successes`` and ``returns`` then describe the executed (perturbed) episodes.
     """
     if not isinstance(n_episodes, int | np.integer) or n_episodes < 1:
         raise ValueError(f"n_episodes must be a positive integer, got {n_episodes!r}")
+    if not (np.isfinite(action_noise) and action_noise >= 0):
+        raise ValueError(f"action_noise must be >= 0, got {action_noise!r}")
+    if not 0.0 <= driver_fraction <= 1.0:
+        raise ValueError(f"driver_fraction must be in [0, 1], got {driver_fraction!r}")
     env = make_env(env_id, config)
+    rng = np.random.default_rng(int(seed))
+    low, high = env.action_space.low, env.action_space.high
     try:
         actor = _resolve_policy(policy, env)
         obs_rows, act_rows, rew_rows, starts, returns, successes = [], [], [], [], [], []
@@ -187,12 +223,18 @@ def collect_demonstrations(env_id: str, n_episodes: int, seed: int = 0, config: 
             starts.append(len(obs_rows))
             state, episode_start, total, info, done = None, True, 0.0, {}, False
             while not done:
-                action, state = actor.predict(obs, state=state, episode_start=np.array([episode_start]),
-                                              deterministic=deterministic)
-                action = np.asarray(action, dtype=np.float32).reshape(env.action_space.shape)
-                next_obs, reward, terminated, truncated, info = env.step(action)
+                label, state = actor.predict(obs, state=state, episode_start=np.array([episode_start]),
+                                             deterministic=deterministic)
+                label = np.asarray(label, dtype=np.float32).reshape(env.action_space.shape)
+                executed = label
+                if driver is not None and rng.random() < driver_fraction:
+                    executed = np.asarray(driver.predict(obs, deterministic=True)[0], np.float32)
+                if action_noise > 0:
+                    noise = rng.normal(0.0, action_noise, size=label.shape)
+                    executed = np.clip(executed + noise, low, high).astype(np.float32)
+                next_obs, reward, terminated, truncated, info = env.step(executed)
                 obs_rows.append(np.asarray(obs, dtype=np.float32))
-                act_rows.append(action)
+                act_rows.append(label)
                 rew_rows.append(float(reward))
                 total += float(reward)
                 obs, episode_start, done = next_obs, False, terminated or truncated
@@ -206,7 +248,10 @@ def collect_demonstrations(env_id: str, n_episodes: int, seed: int = 0, config: 
         episode_starts=np.asarray(starts, np.int64), returns=np.asarray(returns, np.float64),
         successes=np.asarray(successes, bool), seeds=np.arange(int(seed), int(seed) + int(n_episodes)),
         env_id=env_id, config=config,
-        meta={"policy": type(actor).__name__, "deterministic": deterministic, "wall_s": wall},
+        meta={"policy": type(actor).__name__, "deterministic": deterministic, "wall_s": wall,
+              "action_noise": float(action_noise),
+              "driver": None if driver is None else type(driver).__name__,
+              "driver_fraction": float(driver_fraction) if driver is not None else 0.0},
     )
 
 
