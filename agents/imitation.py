@@ -32,13 +32,55 @@ import numpy as np
 
 from agents.training import actor_parameters, build_model, make_env, set_torch_threads
 
+#: observations: one array ``[N, ...]``, or for a ``Dict`` observation space a dict of them
+Observations = np.ndarray | dict[str, np.ndarray]
+
+
+def obs_len(obs: Observations) -> int:
+    """Number of rows of a (possibly dict) observation batch."""
+    return len(next(iter(obs.values()))) if isinstance(obs, dict) else len(obs)
+
+
+def obs_take(obs: Observations, rows) -> Observations:
+    """Rows ``rows`` of a (possibly dict) observation batch."""
+    return {k: v[rows] for k, v in obs.items()} if isinstance(obs, dict) else obs[rows]
+
+
+def obs_concat(parts: list[Observations]) -> Observations:
+    """Concatenate (possibly dict) observation batches."""
+    if isinstance(parts[0], dict):
+        return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    return np.concatenate(parts)
+
+
+def obs_stack(rows: list) -> Observations:
+    """Stack single observations (arrays or dicts of arrays) into a float32 batch."""
+    if isinstance(rows[0], dict):
+        return {k: np.stack([np.asarray(r[k], dtype=np.float32) for r in rows]) for k in rows[0]}
+    return np.stack([np.asarray(r, dtype=np.float32) for r in rows])
+
+
+def obs_shapes(obs: Observations) -> dict[str, tuple] | tuple:
+    """Per-row shape(s) of an observation batch."""
+    return {k: v.shape[1:] for k, v in obs.items()} if isinstance(obs, dict) else obs.shape[1:]
+
+
+def space_shapes(space) -> dict[str, tuple] | tuple:
+    """Per-row shape(s) an observation space produces (a Dict space gives a dict)."""
+    from gymnasium import spaces
+
+    if isinstance(space, spaces.Dict):
+        return {k: sub.shape for k, sub in space.spaces.items()}
+    return space.shape
+
 
 @dataclass
 class Demonstrations:
     """Expert trajectories: one row per step, episodes delimited by ``episode_starts``.
 
     Attributes:
-        observations: ``[N, *obs_shape]`` float32, the observation each action answered.
+        observations: ``[N, *obs_shape]`` float32, the observation each action answered (for a
+            ``Dict`` observation space, a dict of such arrays).
         actions: ``[N, *act_shape]`` float32, the expert's actions (in the env's action space).
         rewards: ``[N]`` float32, the rewards those actions earned.
         episode_starts: ``[E]`` int64, index of each episode's first step (ascending, first 0).
@@ -48,7 +90,7 @@ class Demonstrations:
         env_id, config: what the demonstrations were recorded on.
     """
 
-    observations: np.ndarray
+    observations: Observations
     actions: np.ndarray
     rewards: np.ndarray
     episode_starts: np.ndarray
@@ -60,7 +102,7 @@ class Demonstrations:
     meta: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        n, e = len(self.observations), len(self.episode_starts)
+        n, e = obs_len(self.observations), len(self.episode_starts)
         if len(self.actions) != n or len(self.rewards) != n:
             raise ValueError(f"Demonstrations: {n} observations but {len(self.actions)} actions and "
                              f"{len(self.rewards)} rewards")
@@ -78,7 +120,11 @@ class Demonstrations:
     @property
     def lengths(self) -> np.ndarray:
         """Steps per episode."""
-        return np.diff(np.append(self.episode_starts, len(self.observations)))
+        return np.diff(np.append(self.episode_starts, self.n_steps))
+
+    @property
+    def n_steps(self) -> int:
+        return obs_len(self.observations)
 
     @property
     def success_rate(self) -> float:
@@ -106,7 +152,8 @@ class Demonstrations:
         rows = np.concatenate([np.arange(s, s + ln) for s, ln in zip(starts, lengths, strict=True)]) \
             if len(episodes) else np.zeros(0, dtype=np.int64)
         return Demonstrations(
-            observations=self.observations[rows], actions=self.actions[rows], rewards=self.rewards[rows],
+            observations=obs_take(self.observations, rows), actions=self.actions[rows],
+            rewards=self.rewards[rows],
             episode_starts=np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
             if len(episodes) else np.zeros(0, dtype=np.int64),
             returns=self.returns[episodes], successes=self.successes[episodes], seeds=self.seeds[episodes],
@@ -118,9 +165,9 @@ class Demonstrations:
         """One set from several (same env and spaces), e.g. DAgger's aggregated rounds."""
         if not parts:
             raise ValueError("concatenate needs at least one Demonstrations")
-        offsets = np.cumsum([0] + [len(p.observations) for p in parts[:-1]])
+        offsets = np.cumsum([0] + [p.n_steps for p in parts[:-1]])
         return cls(
-            observations=np.concatenate([p.observations for p in parts]),
+            observations=obs_concat([p.observations for p in parts]),
             actions=np.concatenate([p.actions for p in parts]),
             rewards=np.concatenate([p.rewards for p in parts]),
             episode_starts=np.concatenate([p.episode_starts + o
@@ -147,7 +194,9 @@ class Demonstrations:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         header = json.dumps({"env_id": self.env_id, "config": self.config, "meta": self.meta}, default=str)
-        np.savez_compressed(path, observations=self.observations, actions=self.actions, rewards=self.rewards,
+        obs = ({f"observations.{k}": v for k, v in self.observations.items()}
+               if isinstance(self.observations, dict) else {"observations": self.observations})
+        np.savez_compressed(path, **obs, actions=self.actions, rewards=self.rewards,
                             episode_starts=self.episode_starts, returns=self.returns,
                             successes=self.successes, seeds=self.seeds, header=np.array(header))
         return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
@@ -159,12 +208,17 @@ class Demonstrations:
         if not path.is_file():
             raise ValueError(f"demonstrations file not found: {path}")
         with np.load(path, allow_pickle=False) as data:
-            missing = {"observations", "actions", "rewards", "episode_starts", "returns", "successes",
+            dict_keys = [f.split(".", 1)[1] for f in data.files if f.startswith("observations.")]
+            missing = {"actions", "rewards", "episode_starts", "returns", "successes",
                        "seeds", "header"} - set(data.files)
+            if not dict_keys and "observations" not in data.files:
+                missing.add("observations")
             if missing:
                 raise ValueError(f"{path}: not a demonstrations file (missing {', '.join(sorted(missing))})")
             header = json.loads(str(data["header"]))
-            return cls(observations=data["observations"], actions=data["actions"], rewards=data["rewards"],
+            obs = ({k: data[f"observations.{k}"] for k in dict_keys} if dict_keys
+                   else data["observations"])
+            return cls(observations=obs, actions=data["actions"], rewards=data["rewards"],
                        episode_starts=data["episode_starts"], returns=data["returns"],
                        successes=data["successes"], seeds=data["seeds"], env_id=header["env_id"],
                        config=header.get("config"), meta=header.get("meta", {}))
@@ -233,7 +287,7 @@ def collect_demonstrations(env_id: str, n_episodes: int, seed: int = 0, config: 
                     noise = rng.normal(0.0, action_noise, size=label.shape)
                     executed = np.clip(executed + noise, low, high).astype(np.float32)
                 next_obs, reward, terminated, truncated, info = env.step(executed)
-                obs_rows.append(np.asarray(obs, dtype=np.float32))
+                obs_rows.append(obs)
                 act_rows.append(label)
                 rew_rows.append(float(reward))
                 total += float(reward)
@@ -244,7 +298,8 @@ def collect_demonstrations(env_id: str, n_episodes: int, seed: int = 0, config: 
     finally:
         env.close()
     return Demonstrations(
-        observations=np.stack(obs_rows), actions=np.stack(act_rows), rewards=np.asarray(rew_rows, np.float32),
+        observations=obs_stack(obs_rows), actions=np.stack(act_rows),
+        rewards=np.asarray(rew_rows, np.float32),
         episode_starts=np.asarray(starts, np.int64), returns=np.asarray(returns, np.float64),
         successes=np.asarray(successes, bool), seeds=np.arange(int(seed), int(seed) + int(n_episodes)),
         env_id=env_id, config=config,
@@ -322,8 +377,8 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
     finally:
         if own_env:
             env.close()
-    if demos.observations.shape[1:] != model.observation_space.shape:
-        raise ValueError(f"demonstrations have observations of shape {demos.observations.shape[1:]}, "
+    if obs_shapes(demos.observations) != space_shapes(model.observation_space):
+        raise ValueError(f"demonstrations have observations of shape {obs_shapes(demos.observations)}, "
                          f"but the env's observation space is {model.observation_space}")
     if demos.actions.shape[1:] != model.action_space.shape:
         raise ValueError(f"demonstrations have actions of shape {demos.actions.shape[1:]}, "
@@ -336,11 +391,11 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
     def tensors(d: Demonstrations):
         # SAC's squashed actor works in [-1, 1]: scale the expert's actions into those units
         actions = policy.scale_action(d.actions) if algo == "sac" else d.actions
-        return (torch.as_tensor(d.observations, dtype=torch.float32, device=dev),
+        return (policy.obs_to_tensor(d.observations)[0],
                 torch.as_tensor(actions, dtype=torch.float32, device=dev))
 
     obs_t, act_t = tensors(train_demos)
-    val = tensors(val_demos) if val_demos is not None and len(val_demos.observations) else None
+    val = tensors(val_demos) if val_demos is not None and val_demos.n_steps else None
     if algo == "ppo":
         actor_params = actor_parameters(model, include_log_std=loss == "nll")
     else:
@@ -348,7 +403,8 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
     optimiser = torch.optim.Adam(actor_params, lr=learning_rate)
     gen = torch.Generator().manual_seed(int(seed))
     history: dict[str, Any] = {"train_loss": [], "val_loss": [], "val_action_mse": [], "loss": loss,
-                               "n_train_steps": len(obs_t), "n_val_steps": 0 if val is None else len(val[0])}
+                               "n_train_steps": obs_len(obs_t),
+                               "n_val_steps": 0 if val is None else obs_len(val[0])}
 
     def evaluate_split(obs, act) -> tuple[float, float]:
         """(validation loss, MSE of the deterministic env actions against the expert's)."""
@@ -359,11 +415,11 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
 
     best, best_state = np.inf, None
     for epoch in range(int(epochs)):
-        perm = torch.randperm(len(obs_t), generator=gen)
+        perm = torch.randperm(obs_len(obs_t), generator=gen)
         total, count = 0.0, 0
         for i in range(0, len(perm), batch_size):
             idx = perm[i:i + batch_size]
-            batch_loss = _bc_loss(model, algo, loss, obs_t[idx], act_t[idx])
+            batch_loss = _bc_loss(model, algo, loss, obs_take(obs_t, idx), act_t[idx])
             optimiser.zero_grad()
             batch_loss.backward()
             optimiser.step()
@@ -399,20 +455,20 @@ def _pretrain_value(model, demos: Demonstrations, epochs: int, batch_size: int, 
     import torch
 
     policy = model.policy
-    obs = torch.as_tensor(demos.observations, dtype=torch.float32, device=policy.device)
+    obs = policy.obs_to_tensor(demos.observations)[0]
     targets = torch.as_tensor(demos.returns_to_go(model.gamma), dtype=torch.float32, device=policy.device)
     params = list(policy.mlp_extractor.value_net.parameters()) + list(policy.value_net.parameters())
     optimiser = torch.optim.Adam(params, lr=learning_rate)
     history = []
     for _ in range(int(epochs)):
-        perm = torch.randperm(len(obs), generator=gen)
+        perm = torch.randperm(obs_len(obs), generator=gen)
         total = 0.0
         for i in range(0, len(perm), batch_size):
             idx = perm[i:i + batch_size]
-            batch_loss = _value_loss(model, obs[idx], targets[idx])
+            batch_loss = _value_loss(model, obs_take(obs, idx), targets[idx])
             optimiser.zero_grad()
             batch_loss.backward()
             optimiser.step()
             total += float(batch_loss.detach()) * len(idx)
-        history.append(total / len(obs))
+        history.append(total / obs_len(obs))
     return history

@@ -125,11 +125,16 @@ def resolve_hyperparams(algo: str, hyperparams: dict[str, Any] | None = None) ->
     return params
 
 
+def policy_name(observation_space) -> str:
+    """SB3's policy for the space: ``MultiInputPolicy`` for a ``Dict`` space, else ``MlpPolicy``."""
+    return "MultiInputPolicy" if isinstance(observation_space, gym.spaces.Dict) else "MlpPolicy"
+
+
 def build_model(algo: str, env, seed: int = 0, hyperparams: dict[str, Any] | None = None,
                 device: str = "cpu", verbose: int = 0):
-    """A fresh SB3 model with an ``MlpPolicy`` on ``env`` (a gym env or SB3 VecEnv)."""
+    """A fresh SB3 model on ``env`` (a gym env or SB3 VecEnv; policy from :func:`policy_name`)."""
     cls = algorithm_class(algo)
-    return cls("MlpPolicy", env, seed=int(seed), device=device, verbose=verbose,
+    return cls(policy_name(env.observation_space), env, seed=int(seed), device=device, verbose=verbose,
                **resolve_hyperparams(algo, hyperparams))
 
 
@@ -248,7 +253,8 @@ def train(algo: str, env_id: str, total_timesteps: int, n_envs: int = 2, seed: i
         init = load_policy(init, eval_env, algo=algo)
     if init is not None and hasattr(init, "policy_kwargs") and "policy_kwargs" not in (hyperparams or {}):
         params["policy_kwargs"] = copy.deepcopy(init.policy_kwargs)
-    model = cls("MlpPolicy", env, seed=int(seed), device=device, verbose=verbose, **params)
+    model = cls(policy_name(env.observation_space), env, seed=int(seed), device=device, verbose=verbose,
+                **params)
     if init is not None:
         _copy_init(model, init, algo)
     model.set_logger(configure(str(log_dir), ["csv", "tensorboard", "stdout"] if verbose else

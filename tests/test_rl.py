@@ -203,3 +203,31 @@ def test_ppo_on_a_bjadwa_scenario_with_its_config(tmp_path):
     assert small.action_space.contains(model.predict(obs, deterministic=True)[0])
     with pytest.raises(ValueError, match="observation space"):  # 8 lidar beams vs the default
         load_policy(tmp_path / "final_model.zip", default)
+
+
+class LaneKeeper:
+    """Scripted driver for a bjadwa env: steady speed, steer against the heading error."""
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        flat = obs["state"] if isinstance(obs, dict) else obs
+        return np.array([0.6, np.clip(-3.0 * flat[3] - flat[2], -1, 1)], dtype=np.float32), state
+
+
+def test_dict_observations_clone_save_and_fine_tune(tmp_path):
+    pytest.importorskip("bjadwa_env")
+    config = {"observation": {"type": "dict", "lidar_beams": 8, "movers": 2}}
+    demos = collect_demonstrations("bjadwa/Oncoming-v0", n_episodes=3, seed=0, config=config,
+                                   policy=LaneKeeper())
+    assert isinstance(demos.observations, dict) and set(demos.observations) == {"state", "movers"}
+    assert demos.observations["movers"].shape == (demos.n_steps, 10)
+    loaded = Demonstrations.load(demos.save(tmp_path / "d.npz"))
+    np.testing.assert_array_equal(loaded.observations["movers"], demos.observations["movers"])
+    assert loaded.config == config
+    arch = {"policy_kwargs": {"net_arch": {"pi": [16], "vf": [16]}}}
+    model = behaviour_clone(loaded, epochs=3, seed=0, held_out=0.34, hyperparams=arch)
+    assert type(model.policy).__name__ == "MultiInputActorCriticPolicy"
+    assert model.bc_history["train_loss"][-1] < model.bc_history["train_loss"][0]
+    tuned = train("ppo", "bjadwa/Oncoming-v0", total_timesteps=256, n_envs=1, seed=0, log_dir=tmp_path / "ft",
+                  config=config, init=model, hyperparams={**TINY_PPO, **arch}, eval_freq=0, checkpoint_freq=0,
+                  progress_bar=False, verbose=0)
+    assert tuned.observation_space == model.observation_space
