@@ -113,6 +113,7 @@ def main() -> None:
     ap.add_argument("--render-steps", type=int, default=1_000)
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "env_throughput.json")
     args = ap.parse_args()
+    load_before = os.getloadavg()[0]   # the machine is shared: record how busy it was
     rows = []
     for env_id in bjadwa_env.ENV_IDS:
         for render in (False, True):
@@ -128,9 +129,26 @@ def main() -> None:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     meta = {"python": platform.python_version(), "machine": platform.machine(),
             "processor": platform.processor(),
-            "cpus": os.cpu_count(), "gymnasium": gym.__version__}
+            "cpus": os.cpu_count(), "gymnasium": gym.__version__,
+            "load_average_1min_before": load_before, "load_average_1min_after": os.getloadavg()[0]}
     args.out.write_text(json.dumps({"meta": meta, "results": rows, "profile_us": prof}, indent=2) + "\n")
     print(f"wrote {args.out}")
+    print(markdown(rows, prof))
+
+
+def markdown(rows: list[dict], prof: dict[str, float]) -> str:
+    """The README table."""
+    lines = ["| id | movers | beams | steps/s (no render) | without resets | reset (ms) "
+             "| steps/s (rgb_array) |", "|---|---|---|---|---|---|---|"]
+    by = {(r["id"], r["render"]): r for r in rows}
+    for env_id in bjadwa_env.ENV_IDS:
+        a, b = by[(env_id, "none")], by[(env_id, "rgb_array")]
+        lines.append(f"| `{env_id}` | {a['movers']} | {a['lidar_beams']} | {a['steps_per_s']:,.0f} | "
+                     f"{a['steps_per_s_excluding_resets']:,.0f} | {a['reset_ms']:.1f} | "
+                     f"{b['steps_per_s']:,.0f} |")
+    lines.append("")
+    lines.append("; ".join(f"{k} {v:.1f}" for k, v in prof.items()))
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":
