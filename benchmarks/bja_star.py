@@ -1,6 +1,7 @@
 """BJA* against our A* and the compiled C++ A* (``pyastar2d``) on the Moving AI maps.
 
-For each map the ``--count`` longest scenarios are planned by every configuration; the median time,
+For each map the ``--count`` longest scenarios are planned by every configuration (each ``--repeat``
+times, keeping the fastest run, so a busy machine disturbs the numbers less); the median time,
 nodes expanded, length ÷ the Moving AI (octile) optimum and turns go to
 ``benchmarks/results/bja_star.json`` and a markdown table is printed. ``pyastar2d`` (optional
 ``bench`` extra) cuts corners and prices a diagonal like a straight step, so it solves an easier
@@ -41,7 +42,7 @@ def longest(scen_path: Path, count: int):
     return scen[:count]
 
 
-def run_map(name: str, count: int, configs: dict, extra: dict) -> dict:
+def run_map(name: str, count: int, configs: dict, extra: dict, repeat: int = 3) -> dict:
     grid = GridMap.from_movingai(ROOT / "data" / "movingai" / f"{name}.map")
     scen = longest(ROOT / "data" / "movingai" / f"{name}.map.scen", count)
     out: dict = {"map": name, "size": f"{grid.width}x{grid.height}", "scenarios": len(scen)}
@@ -52,11 +53,12 @@ def run_map(name: str, count: int, configs: dict, extra: dict) -> dict:
         times, nodes, ratio, turns, fails = [], [], [], [], 0
         for sc in scen:
             over = {} if "mode" in opts else extra.get(method, {})     # overrides: fast mode only
-            r = plan(grid, sc.start, sc.goal, method=method, **opts, **over)
+            runs = [plan(grid, sc.start, sc.goal, method=method, **opts, **over) for _ in range(repeat)]
+            r = runs[0]
             if not r.success:
                 fails += 1
                 continue
-            times.append(r.time_s)
+            times.append(min(x.time_s for x in runs))     # the least disturbed of `repeat` runs
             nodes.append(r.expanded)
             ratio.append(r.length / sc.optimal_length)
             turns.append(r.turns)
@@ -71,10 +73,13 @@ def run_map(name: str, count: int, configs: dict, extra: dict) -> dict:
     weights = np.where(grid.blocked, np.inf, 1.0).astype(np.float32)
     times = []
     for sc in scen:
-        t0 = time.perf_counter()
-        pyastar2d.astar_path(weights, (sc.start[1], sc.start[0]), (sc.goal[1], sc.goal[0]),
-                             allow_diagonal=True)
-        times.append(time.perf_counter() - t0)
+        best = np.inf
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            pyastar2d.astar_path(weights, (sc.start[1], sc.start[0]), (sc.goal[1], sc.goal[0]),
+                                 allow_diagonal=True)
+            best = min(best, time.perf_counter() - t0)
+        times.append(best)
     out["pyastar2d"] = {"median_ms": 1e3 * float(np.median(times))}
     return out
 
@@ -98,6 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--count", type=int, default=50, help="longest scenarios per map")
     ap.add_argument("--maps", nargs="*", default=MAPS)
+    ap.add_argument("--repeat", type=int, default=3, help="runs per scenario; the fastest is kept")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "bja_star.json"))
     ap.add_argument("--set", nargs="*", default=[], help="bja_star option overrides key=value")
     args = ap.parse_args(argv)
@@ -107,9 +113,9 @@ def main(argv: list[str] | None = None) -> int:
         val = json.loads(v) if v not in ("fast", "exact", "nbh", "manhattan", "euclidean", "octile") else v
         for m in ("bja_star", "bja_star_1", "bja_star_2"):
             extra.setdefault(m, {})[k] = val
-    results = [run_map(m, args.count, CONFIGS, extra) for m in args.maps]
+    results = [run_map(m, args.count, CONFIGS, extra, args.repeat) for m in args.maps]
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    doc = {"count": args.count, "overrides": extra, "maps": results}
+    doc = {"count": args.count, "repeat": args.repeat, "overrides": extra, "maps": results}
     Path(args.out).write_text(json.dumps(doc, indent=1))
     print(table(results))
     return 0

@@ -165,7 +165,8 @@ def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float, by:
 def _piecewise_h(x: float, y: float, wp: np.ndarray, prog: np.ndarray, rem: np.ndarray, backward: bool,
                  iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray,
                  sx: float, sy: float, lx: float, ly: float, inv_l2: float,
-                 kind: int, weight: float, beta: float, dspan: float, balanced: bool) -> float:
+                 kind: int, weight: float, beta: float, dspan: float, cap_exp: float,
+                 balanced: bool) -> float:
     """H_i(n) = H(n) + C_i(n) (Eq. 6) for one side of the search.
 
     ``t`` is the foot point of n on S→G (Eq. 4's projection; 0 at S, 1 at G). ``H`` is the base
@@ -193,8 +194,10 @@ def _piecewise_h(x: float, y: float, wp: np.ndarray, prog: np.ndarray, rem: np.n
             j += 1
         d = _segment_distance(x, y, iv[j - 1, 0], iv[j - 1, 1], iv[j, 0], iv[j, 1])       # Eq. 4
         eps = iveps[j - 1]
-        if d > eps:
-            hval += beta * (np.exp(min(d - eps, dspan)) - 1.0)                             # Eq. 5
+        if d - eps >= dspan:
+            hval += beta * cap_exp                   # beyond d_cap the penalty is a constant
+        elif d > eps:
+            hval += beta * (np.exp(d - eps) - 1.0)                                         # Eq. 5
     return hval
 
 
@@ -242,12 +245,13 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
     closed = base + 1
     offs = moves[:, 1] * w + moves[:, 0]        # flat index offset of each move
     balanced = exact and bidirectional
+    cap_exp = np.exp(dspan) - 1.0               # exp(d_cap - ε) - 1, the penalty's ceiling / β
     # roots: S on the forward side, G on the backward side (each closed at its first expansion)
     g_f[s] = 0.0
     par_f[s] = s
     mark_f[s] = opened
     hs = _piecewise_h(sx, sy, wpf, progf, remf, False, iv, ivt, iveps, sx, sy, lx, ly, inv_l2,
-                      kind, weight, beta, dspan, balanced)
+                      kind, weight, beta, dspan, cap_exp, balanced)
     size_f = heap4_push(kf, nf, 0, hs, s)
     size_b = 0
     generated = 1
@@ -256,7 +260,8 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
         par_b[goal] = goal
         mark_b[goal] = opened
         hg = _piecewise_h(float(goal % w), float(goal // w), wpb, progb, remb, True,
-                          iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan, balanced)
+                          iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan, cap_exp,
+                          balanced)
         size_b = heap4_push(kb, nb, 0, hg, goal)
         generated += 1
     expanded = 0
@@ -336,7 +341,7 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
                         meet_v = v
                     hv = _piecewise_h(float(v % w), float(v // w), wpf, progf, remf, False,
                                       iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan,
-                                      balanced)
+                                      cap_exp, balanced)
                     if size_f >= kf.shape[0]:
                         return _EMPTY_PATH, np.inf, expanded, generated, -1, -1, True   # heap full
                     size_f = heap4_push(kf, nf, size_f, ng + hv - TIE_EPS * ng, v)
@@ -383,7 +388,7 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
                         meet_v = v
                     hv = _piecewise_h(float(vx), float(vy), wpb, progb, remb, True,
                                       iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan,
-                                      balanced)
+                                      cap_exp, balanced)
                     if size_b >= kb.shape[0]:
                         return _EMPTY_PATH, np.inf, expanded, generated, -1, -1, True
                     size_b = heap4_push(kb, nb, size_b, ng + hv - TIE_EPS * ng, v)
