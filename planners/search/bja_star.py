@@ -8,22 +8,23 @@ Read top to bottom like the paper:
    blocked cell (``segment_is_free``). Legality is precomputed once per grid as a 24-bit mask per
    cell with vectorised numpy (:func:`move_masks`): the search then tests one bit per move.
 2. **Jump points (§2.1.2)** on the line S→G (:mod:`planners.search.jump_points`) split it into the
-   piecewise intervals (S, J1, …, Jk, G).
+   piecewise intervals (S, J1, …, Jk, G); each interval's safety band widens with the obstacles
+   (d1) the line crosses inside it.
 3. **Meeting node (§2.1.3)** M, the free cell nearest the midpoint of S→G
-   (:mod:`planners.search.meeting_node`). The forward search runs from S towards M, the backward
-   search from G towards M, alternating one expansion each. They meet when a node closed on one side
-   is reached by the other.
+   (:mod:`planners.search.meeting_node`). The forward search runs from S through M, the backward
+   search from G through M, alternating one expansion each. They meet when a node closed on one
+   side is reached by the other.
 4. **Piecewise evaluation function (§2.1.4).** ``F(n) = G(n) + H_i(n)`` (Eq. 1, 7) in the interval i
-   the node projects into, with ``H_i(n) = H(n) + C_i(n)`` (Eq. 6): ``H`` leads through the next
-   jump point ahead to the side's target M, and the penalty term ``C_i`` grows exponentially with the
-   distance ``d_n`` (Eq. 4) from the interval's segment beyond the safety band ε (Eq. 5).
+   the node projects into, with ``H_i(n) = H(n) + C_i(n)`` (Eq. 6): ``H`` is the free-space cost to
+   the side's target by way of M, and the penalty term ``C_i`` grows exponentially with the
+   distance ``d_n`` (Eq. 4) from the interval's segment beyond its safety band ε_i (Eq. 5).
 
 ``mode="fast"`` (the paper's behaviour, the default) stops at the first meeting. ``mode="exact"``
-orders both searches by admissible, consistent front-to-end keys (no penalty, no way-points: β = 0)
-and continues until the standard bidirectional bound ``μ <= max(min F_fwd, min F_bwd)`` proves the
-cost optimal for the neighbourhood in use. Either mode is complete: if M cannot be reached the two
-frontiers still meet wherever S and G are connected, and a search fails only when one side has
-exhausted its component (no path exists).
+orders both searches by admissible, consistent keys (no penalty, no way-points, no weight: the
+average potentials ``±(h(n, G) − h(n, S)) / 2``) and continues until the bidirectional bound
+``top_F + top_B >= μ`` proves the cost optimal for the neighbourhood in use. Either mode is
+complete: if M cannot be reached the two frontiers still meet wherever S and G are connected, and a
+search fails only when one side has exhausted its component (no path exists).
 
 Each improvement is a switch of one implementation: ``bja_star_1`` = jump points only
 (unidirectional), ``bja_star_2`` = bidirectional only (no jump points).
@@ -421,7 +422,8 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
 
 # ----------------------------------------------------------------------------- workspace
 class _Workspace:
-    """Search buffers reused across queries on grids of the same size (stamped, never cleared)."""
+    """Search buffers reused across queries on grids of the same size (stamped, never cleared).
+    Module-global, so one process must not run two BJA* queries at once from different threads."""
 
     def __init__(self, n: int) -> None:
         self.g_f = np.empty(n, np.float64)
@@ -543,20 +545,26 @@ def bja_star(grid: GridMap | np.ndarray, start: tuple[int, int], goal: tuple[int
 
     Options (each improvement is a switch; unknown options raise ``ValueError``):
 
-    * ``jump_points=True`` — jump points on S→G split the piecewise heuristic (§2.1.2);
-    * ``bidirectional=True`` — forward and backward search towards the meeting node (§2.1.3);
+    * ``jump_points=True`` — jump points on S→G split it into the piecewise intervals (§2.1.2);
+    * ``bidirectional=True`` — forward and backward search by way of the meeting node (§2.1.3);
     * ``neighbourhood=24`` — 24 (with the open-area rule) or 8 (§2.1.1);
     * ``mode="fast"`` — stop at the first meeting (the paper); ``"exact"``: optimal for the
       neighbourhood (admissible keys, bidirectional bound);
     * ``heuristic=None`` — base H of the fast mode: ``"nbh"`` (default; the neighbourhood's
       free-space cost), ``"octile"``, ``"euclidean"`` (Eq. 3), ``"manhattan"`` (Eq. 2);
-    * ``beta``, ``epsilon``, ``d_cap`` — penalty term ``C_i = β·(exp(min(d_n, d_cap) − ε) − 1)`` for
-      ``d_n > ε`` (Eq. 5); ``beta=0`` switches it off;
+    * ``beta``, ``epsilon``, ``d_cap`` — penalty term ``C_i = β·(exp(min(d_n − ε_i, d_cap − ε)) − 1)``
+      for ``d_n > ε_i`` (Eq. 5), ``ε_i`` = ``epsilon`` widened by half the thickest obstacle run in
+      interval i; ``beta=0`` switches it off;
+    * ``weight=1`` — factor on H in the fast mode (not in the paper; > 1 is greedier);
     * ``jump_threshold=3`` — cells a free stretch of S→G must span to get a jump point;
-    * ``meeting_step=10`` — the step m of the meeting-node search (Fig. 4).
+    * ``meeting_step=10`` — the step m of the meeting-node search (Fig. 4);
+    * ``alternation="strict"`` — one expansion per side in turn, or ``"cardinality"`` (the side
+      with the smaller open list expands).
 
-    ``result.info`` holds ``jump_points`` (k×2), ``meeting_node``, ``intervals`` (the way-point
-    polylines of each side), ``cost``, ``mode`` and the full ``jump_selection``/``meeting`` records.
+    ``result.info`` holds ``jump_points`` (k×2), ``meeting_node``, ``intervals`` (``points`` S, J1…G
+    and their bands ``epsilon``; ``heuristic_forward``/``_backward`` the way-points of each side's
+    H), ``cost``, ``meet`` (the joining link), ``mode`` and the full ``jump_selection`` /
+    ``meeting`` records.
     """
     return _bja(grid, start, goal, "bja_star", options)
 
