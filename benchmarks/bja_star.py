@@ -110,7 +110,10 @@ def main(argv: list[str] | None = None) -> int:
     extra: dict = {}
     for kv in args.set:
         k, _, v = kv.partition("=")
-        val = json.loads(v) if v not in ("fast", "exact", "nbh", "manhattan", "euclidean", "octile") else v
+        try:
+            val = json.loads(v)
+        except json.JSONDecodeError:
+            val = v                                  # a bare string such as manhattan or cardinality
         for m in ("bja_star", "bja_star_1", "bja_star_2"):
             extra.setdefault(m, {})[k] = val
     results = [run_map(m, args.count, CONFIGS, extra, args.repeat) for m in args.maps]
