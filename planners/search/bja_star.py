@@ -57,7 +57,8 @@ DEFAULT_EPSILON = 2.0
 DEFAULT_D_CAP = 6.0
 #: Base heuristic H of the fast mode (the admissible one is always used by the exact mode).
 DEFAULT_HEURISTIC = "nbh"
-#: Weight w of the base heuristic in the fast mode (the paper's "adaptive weights"; 1 = plain A*).
+#: Weight w of the base heuristic in the fast mode (the paper's "adaptive weights" are never defined;
+#: 1 = none).
 DEFAULT_WEIGHT = 1.0
 #: How the two searches take turns: "strict" (one expansion each) or "cardinality" (the side with
 #: the smaller open list expands next, Pohl 1971).
@@ -88,6 +89,7 @@ def _move_cells(moves: np.ndarray) -> list[np.ndarray]:
 
 
 _MOVE_CELLS_24 = _move_cells(MOVES_24)
+_COSTS_24 = move_costs(MOVES_24)                  # Euclidean length of each move
 _MASK_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
@@ -636,8 +638,7 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
         info["intervals"]["heuristic_backward"] = wpb.astype(np.int64)
     # §2.1.1 move legality (cached per grid)
     mask = _masks_for(grid, nbh)
-    moves = MOVES_24
-    costs = move_costs(MOVES_24)
+    moves, costs = MOVES_24, _COSTS_24
     ws = _workspace(grid.height * grid.width)
     while True:
         out = _search(mask, grid.height, grid.width, moves, costs, nbh,
