@@ -33,11 +33,12 @@ def draw_map(ax: Any, grid: GridMap, start: tuple[int, int] | None = None,
     if grid_lines is None:
         grid_lines = max(grid.shape) <= 64
     if grid_lines:
+        from matplotlib.collections import LineCollection
+
         r = grid.resolution
-        ax.set_xticks(np.arange(0, wm + r / 2, r), minor=True)
-        ax.set_yticks(np.arange(0, hm + r / 2, r), minor=True)
-        ax.grid(which="minor", color="0.85", lw=0.4)
-        ax.tick_params(which="minor", length=0)
+        xs, ys = np.arange(grid.width + 1) * r, np.arange(grid.height + 1) * r
+        segs = [[(x, 0), (x, hm)] for x in xs] + [[(0, y), (wm, y)] for y in ys]
+        ax.add_collection(LineCollection(segs, colors="0.85", linewidths=0.4, zorder=0.5))
     marks = ((start, dict(marker="o", color="tab:green")), (goal, dict(marker="*", color="tab:red")))
     for cell, style in marks:
         if cell is not None:
@@ -120,7 +121,7 @@ def plot_smoothing(grid: GridMap, result: Any, start: tuple[int, int] | None = N
     sharp = np.array([c.vertex for c in result.sharp_corners]).reshape(-1, 2)
     if len(sharp):
         ax.plot(sharp[:, 0], sharp[:, 1], "kx", ms=9, mew=2, label="corner kept sharp")
-    ax.legend(loc="best", fontsize=8, framealpha=0.85)
+    ax.legend(loc="lower right", fontsize=7, framealpha=0.85)
     ax.set_title(f"post-processing of {result.method}")
     return ax
 
