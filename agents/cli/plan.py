@@ -26,25 +26,31 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "Moving AI .map, ASCII text (S/G marks give the endpoints), PNG")
     parser.add_argument("--start", nargs=2, type=int, metavar=("X", "Y"), help="start cell (column, row)")
     parser.add_argument("--goal", nargs=2, type=int, metavar=("X", "Y"), help="goal cell (column, row)")
-    parser.add_argument("--scen", type=Path, help="Moving AI .scen file: start/goal (and map) from it")
-    parser.add_argument("--index", type=int, default=None, help="scenario index in --scen (0-based)")
-    parser.add_argument("--resolution", type=float, default=1.0, help="metres per cell (default 1)")
-    parser.add_argument("--methods", nargs="+", choices=sorted(METHOD_KEYS), default=None,
-                        help="planners to compare (default: all of the paper's plus Theta*)")
-    parser.add_argument("--repeats", type=int, default=5, help="timed runs per planner; the median is shown")
+    parser.add_argument("--scen", type=Path, metavar="FILE",
+                        help="Moving AI .scen file: start/goal (and map) from it")
+    parser.add_argument("--index", type=int, default=None, metavar="I",
+                        help="scenario index in --scen (0-based)")
+    parser.add_argument("--resolution", type=float, default=1.0, metavar="M",
+                        help="metres per cell (default 1)")
+    keys = ", ".join(METHOD_KEYS)
+    parser.add_argument("--methods", nargs="+", choices=list(METHOD_KEYS), default=None, metavar="METHOD",
+                        help=f"planners to compare, of: {keys} (default: all)")
+    parser.add_argument("--repeats", type=int, default=5, metavar="N",
+                        help="timed runs per planner; the median is shown")
     parser.add_argument("--no-warmup", action="store_true", help="include numba compilation in the times")
-    parser.add_argument("--postprocess", choices=sorted(METHOD_KEYS), default="bja_star",
+    parser.add_argument("--postprocess", choices=list(METHOD_KEYS), default="bja_star", metavar="METHOD",
                         help="planner whose path Table 2 post-processes (default bja_star)")
-    parser.add_argument("--clearance", type=float, default=0.0, help="post-processing clearance (m)")
-    parser.add_argument("--max-curvature", type=float, default=None,
+    parser.add_argument("--clearance", type=float, default=0.0, metavar="M",
+                        help="post-processing clearance (m)")
+    parser.add_argument("--max-curvature", type=float, default=None, metavar="K",
                         help="curvature limit (1/m) of the corners")
     parser.add_argument("--vehicle", action="store_true",
                         help="clearance and curvature limit from the default car (VehicleParams)")
     parser.add_argument("--tables", nargs="+", choices=TABLE_CHOICES, default=["all", "2"],
                         help="tables to print: 'all' (one table, every column) or the paper's 1, 3, 5, 2")
-    parser.add_argument("--figure", type=Path, help="save the paths over the map (PNG)")
-    parser.add_argument("--json", type=Path, help="write the results (with paths) as JSON")
-    parser.add_argument("--csv", type=Path, help="write the rows as CSV")
+    parser.add_argument("--figure", type=Path, metavar="PNG", help="save the paths over the map (PNG)")
+    parser.add_argument("--json", type=Path, metavar="FILE", help="write the results (with paths) as JSON")
+    parser.add_argument("--csv", type=Path, metavar="FILE", help="write the rows as CSV")
     parser.add_argument("--list-maps", action="store_true", help="list the built-in maps and exit")
 
 
