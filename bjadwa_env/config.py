@@ -218,7 +218,9 @@ class TrafficConfig(_Validated):
 class EnvConfig(_Validated):
     """Keys every scenario shares."""
 
-    dt: float = _f(0.1, "control period (s); one pymunk step per control step", lo=0.0, lo_open=True, hi=1.0)
+    dt: float = _f(0.1, "control period (s)", lo=0.0, lo_open=True, hi=1.0)
+    physics_substeps: int = _f(1, "pymunk steps per control step, the ego's contacts checked after each (a "
+                               "swept test for fast bodies; 1 is exact at the default speeds)", lo=1, hi=50)
     planner: str = _f("astar", "global planner for the reference path (any planners.METHODS name)",
                       choices=tuple(METHODS))
     plan_inflation: float = _f(0.4, "plan on the grid inflated by this radius (m; ~ the car's circumscribing "
@@ -237,6 +239,9 @@ class EnvConfig(_Validated):
 class OncomingConfig(EnvConfig):
     """Oncoming (paper Fig. 16): a two-lane road, parked obstacles in the ego's lane, oncoming cars."""
 
+    smooth_path: bool = _f(False, "post-process the planned path; off here: the A* path keeps to the ego's "
+                           "lane up to each parked obstacle, while line-of-sight shortcuts would cut "
+                           "diagonally across the oncoming lane")
     resolution: float = _f(0.5, "metres per grid cell", lo=0.05, hi=5.0)
     road_length: float = _f(24.0, "road length (m)", lo=6.0, hi=500.0)
     lane_width: float = _f(1.5, "width of each of the two lanes (m)", lo=0.5, hi=10.0)
@@ -277,7 +282,8 @@ class GridMapConfig(EnvConfig):
                         choices=("random", "builtin"))
     min_goal_distance: float = _f(8.0, "random start and goal at least this far apart (m, straight line)",
                                   lo=0.0)
-    movers: int = _f(10, "number of movers", lo=0, hi=256)
+    movers: int = _f(10, "number of movers (fewer if the map has no room for more patrol lines: see "
+                     "info['n_movers'])", lo=0, hi=256)
     mover_speed: tuple[float, float] = _f((0.2, 0.6), "desired-speed range of the movers (m/s)", lo=0.0,
                                           lo_open=True)
     mover_radius: float = _f(0.3, "radius of a (disc) mover (m)", lo=0.0, lo_open=True)

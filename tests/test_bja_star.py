@@ -200,7 +200,7 @@ def _row(text: str) -> np.ndarray:
 def test_jump_points_free_line_gets_one_at_the_midpoint():
     blocked = _row("." * 11)
     sel = select_jump_points(blocked, (0, 0), (10, 0))
-    assert sel.runs == [] and np.isnan(sel.d2) and np.isnan(sel.d3)
+    assert sel.runs.shape == (0, 2) and np.isnan(sel.d2) and np.isnan(sel.d3)
     assert sel.jump_points.tolist() == [[5, 0]]
 
 
@@ -209,12 +209,13 @@ def test_jump_points_fig3_open_and_dense_stretches():
     line = "......." + "##.#.##" + "......"
     blocked = _row(line)
     sel = select_jump_points(blocked, (0, 0), (len(line) - 1, 0))
-    assert sel.runs == [(7, 8), (10, 10), (12, 13)]
-    assert sel.flanks == [((6, 0), (9, 0)), ((9, 0), (11, 0)), ((11, 0), (14, 0))]
+    assert sel.runs.tolist() == [[7, 8], [10, 10], [12, 13]]
+    assert sel.flanks.tolist() == [[[6, 0], [9, 0]], [[9, 0], [11, 0]], [[11, 0], [14, 0]]]
     assert sel.d1 == pytest.approx([3.0, 2.0, 3.0])
     assert sel.d2 == pytest.approx(6.0)          # S to the free cell in front of the first run
     assert sel.d3 == pytest.approx(5.0)          # the free cell behind the last run to G
-    assert [st.open for st in sel.stretches] == [True, False, False, True]
+    assert sel.stretches.tolist() == [[0, 6], [9, 9], [11, 11], [14, 19]]
+    assert sel.spans.tolist() == [7.0, 1.0, 1.0, 6.0] and sel.open.tolist() == [True, False, False, True]
     assert sel.jump_points.tolist() == [[3, 0], [16, 0]]     # midpoints of the two open stretches
 
 
@@ -386,3 +387,42 @@ def test_blocked_or_outside_cells_are_named():
         bja_star(grid, (0, 0), (2, 0))
     with pytest.raises(ValueError, match=r"start \(x=9, y=0\) is outside"):
         bja_star(grid, (9, 0), (0, 0))
+
+
+# ----------------------------------------------------------------------------- robustness
+def test_unreachable_meeting_node_still_meets_where_s_and_g_connect():
+    blocked = np.zeros((21, 41), bool)
+    blocked[6:15, 16:25] = True
+    blocked[10, 20] = False                             # a free cell walled in at the midpoint
+    grid = GridMap.from_array(blocked)
+    for fn in (bja_star, bja_star_2):
+        r = fn(grid, (0, 10), (40, 10))
+        assert r.info["meeting_node"] == (20, 10)       # M is the enclosed cell ...
+        assert r.success                                 # ... and the frontiers meet elsewhere
+        assert validate_path(blocked, r.path, (0, 10), (40, 10)) == (True, "ok")
+        assert (20, 10) not in {tuple(c) for c in r.path.tolist()}
+
+
+def test_open_list_overflow_grows_and_reruns_identically():
+    from planners.search.bja_star import _workspace
+
+    blocked = random_grid(np.random.default_rng(5), 40, 40, 0.2)
+    grid = GridMap.from_array(blocked)
+    s, g = two_free_cells(np.random.default_rng(6), blocked)
+    ref = bja_star(grid, s, g, mode="exact")
+    _workspace(40 * 40).grow_heaps(16)                  # force several overflows
+    again = bja_star(grid, s, g, mode="exact")
+    assert again.success == ref.success
+    assert np.array_equal(again.path, ref.path) and again.expanded == ref.expanded
+    assert len(_workspace(40 * 40).heap_f[0]) > 16
+
+
+@pytest.mark.parametrize("options", [{"weight": 2.0}, {"alternation": "cardinality"},
+                                     {"heuristic": "manhattan"}, {"heuristic": "euclidean"}])
+def test_fast_mode_options_stay_valid_and_change_the_search(den, options):
+    grid, scen = den
+    base = [bja_star(grid, s.start, s.goal) for s in scen]
+    other = [bja_star(grid, s.start, s.goal, **options) for s in scen]
+    for s, r in zip(scen, other, strict=True):
+        assert r.success and validate_path(grid.blocked, r.path, s.start, s.goal) == (True, "ok")
+    assert [r.expanded for r in base] != [r.expanded for r in other]

@@ -27,6 +27,10 @@ from bjadwa_env.core.geometry import merge_blocked_cells
 from bjadwa_env.core.traffic import DISC, Traffic
 from planners.grid import GridMap
 
+if not (hasattr(pb, "set_space_bodies") and hasattr(pb.Buffer, "set_float_buf")):   # pragma: no cover
+    raise ImportError("bjadwa_env needs pymunk >= 7.4 (pymunk.batch.set_space_bodies), "
+                      f"found {pymunk.version}")
+
 STATIC, MOVING, EGO = 1, 2, 3
 _CAT_STATIC, _CAT_MOVING, _CAT_EGO = 0b001, 0b010, 0b100
 _SET_FIELDS = pb.BodyFields.ANGLE | pb.BodyFields.POSITION | pb.BodyFields.VELOCITY
@@ -107,6 +111,24 @@ class World:
         pb.get_space_bodies(self.space, _GET_FIELDS, self._get_buf)
         got = np.frombuffer(self._get_buf.float_buf())
         _read_positions(got, self.mover_rows, traffic.active, traffic.pos)
+
+    def advance(self, ego_from: np.ndarray, ego_to: np.ndarray, traffic: Traffic, dt: float,
+                substeps: int) -> tuple[bool, bool]:
+        """``substeps`` pymunk steps of ``dt / substeps``, the ego posed along its straight motion
+        from ``ego_from`` to ``ego_to`` (the bicycle step moves it on a straight chord), contacts
+        checked after each: a swept collision test for fast bodies. Returns what
+        :meth:`ego_contacts` returns, accumulated."""
+        hit_static = hit_moving = False
+        pose = ego_to.copy()
+        dphi = (ego_to[2] - ego_from[2] + np.pi) % (2.0 * np.pi) - np.pi
+        for k in range(1, substeps + 1):
+            f = k / substeps
+            pose[:2] = ego_from[:2] + f * (ego_to[:2] - ego_from[:2])
+            pose[2] = ego_from[2] + f * dphi
+            self.step(ego_to if k == substeps else pose, traffic, dt / substeps)
+            if not (hit_static or hit_moving):
+                hit_static, hit_moving = self.ego_contacts()
+        return hit_static, hit_moving
 
     def sync(self, ego_state: np.ndarray, traffic: Traffic) -> None:
         """Pose every body without advancing time (at reset). Uses the body properties, which update

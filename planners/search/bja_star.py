@@ -8,22 +8,23 @@ Read top to bottom like the paper:
    blocked cell (``segment_is_free``). Legality is precomputed once per grid as a 24-bit mask per
    cell with vectorised numpy (:func:`move_masks`): the search then tests one bit per move.
 2. **Jump points (§2.1.2)** on the line S→G (:mod:`planners.search.jump_points`) split it into the
-   piecewise intervals (S, J1, …, Jk, G).
+   piecewise intervals (S, J1, …, Jk, G); each interval's safety band widens with the obstacles
+   (d1) the line crosses inside it.
 3. **Meeting node (§2.1.3)** M, the free cell nearest the midpoint of S→G
-   (:mod:`planners.search.meeting_node`). The forward search runs from S towards M, the backward
-   search from G towards M, alternating one expansion each. They meet when a node closed on one side
-   is reached by the other.
+   (:mod:`planners.search.meeting_node`). The forward search runs from S through M, the backward
+   search from G through M, alternating one expansion each. They meet when a node closed on one
+   side is reached by the other.
 4. **Piecewise evaluation function (§2.1.4).** ``F(n) = G(n) + H_i(n)`` (Eq. 1, 7) in the interval i
-   the node projects into, with ``H_i(n) = H(n) + C_i(n)`` (Eq. 6): ``H`` leads through the next
-   jump point ahead to the side's target M, and the penalty term ``C_i`` grows exponentially with the
-   distance ``d_n`` (Eq. 4) from the interval's segment beyond the safety band ε (Eq. 5).
+   the node projects into, with ``H_i(n) = H(n) + C_i(n)`` (Eq. 6): ``H`` is the free-space cost to
+   the side's target by way of M, and the penalty term ``C_i`` grows exponentially with the
+   distance ``d_n`` (Eq. 4) from the interval's segment beyond its safety band ε_i (Eq. 5).
 
 ``mode="fast"`` (the paper's behaviour, the default) stops at the first meeting. ``mode="exact"``
-orders both searches by admissible, consistent front-to-end keys (no penalty, no way-points: β = 0)
-and continues until the standard bidirectional bound ``μ <= max(min F_fwd, min F_bwd)`` proves the
-cost optimal for the neighbourhood in use. Either mode is complete: if M cannot be reached the two
-frontiers still meet wherever S and G are connected, and a search fails only when one side has
-exhausted its component (no path exists).
+orders both searches by admissible, consistent keys (no penalty, no way-points, no weight: the
+average potentials ``±(h(n, G) − h(n, S)) / 2``) and continues until the bidirectional bound
+``top_F + top_B >= μ`` proves the cost optimal for the neighbourhood in use. Either mode is
+complete: if M cannot be reached the two frontiers still meet wherever S and G are connected, and a
+search fails only when one side has exhausted its component (no path exists).
 
 Each improvement is a switch of one implementation: ``bja_star_1`` = jump points only
 (unidirectional), ``bja_star_2`` = bidirectional only (no jump points).
@@ -33,6 +34,7 @@ from __future__ import annotations
 
 import time
 import weakref
+from bisect import bisect_right
 from typing import Any
 
 import numpy as np
@@ -41,7 +43,7 @@ from numba import njit
 from planners.geometry import supercover
 from planners.grid import GridMap
 from planners.result import PlanResult
-from planners.search._heap import heap_pop, heap_push
+from planners.search._heap import heap4_pop, heap4_push
 from planners.search.jump_points import JumpPointSelection, select_jump_points
 from planners.search.meeting_node import MeetingNode, find_meeting_node
 from planners.search.neighbourhoods import MOVES_8, MOVES_24, move_costs
@@ -55,7 +57,8 @@ DEFAULT_EPSILON = 2.0
 DEFAULT_D_CAP = 6.0
 #: Base heuristic H of the fast mode (the admissible one is always used by the exact mode).
 DEFAULT_HEURISTIC = "nbh"
-#: Weight w of the base heuristic in the fast mode (the paper's "adaptive weights"; 1 = plain A*).
+#: Weight w of the base heuristic in the fast mode (the paper's "adaptive weights" are never defined;
+#: 1 = none).
 DEFAULT_WEIGHT = 1.0
 #: How the two searches take turns: "strict" (one expansion each) or "cardinality" (the side with
 #: the smaller open list expands next, Pohl 1971).
@@ -86,6 +89,7 @@ def _move_cells(moves: np.ndarray) -> list[np.ndarray]:
 
 
 _MOVE_CELLS_24 = _move_cells(MOVES_24)
+_COSTS_24 = move_costs(MOVES_24)                  # Euclidean length of each move
 _MASK_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
@@ -160,11 +164,12 @@ def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float, by:
     return np.sqrt(qx * qx + qy * qy)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _piecewise_h(x: float, y: float, wp: np.ndarray, prog: np.ndarray, rem: np.ndarray, backward: bool,
                  iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray,
                  sx: float, sy: float, lx: float, ly: float, inv_l2: float,
-                 kind: int, weight: float, beta: float, dspan: float) -> float:
+                 kind: int, weight: float, beta: float, dspan: float, cap_exp: float,
+                 balanced: bool) -> float:
     """H_i(n) = H(n) + C_i(n) (Eq. 6) for one side of the search.
 
     ``t`` is the foot point of n on S→G (Eq. 4's projection; 0 at S, 1 at G). ``H`` is the base
@@ -173,9 +178,14 @@ def _piecewise_h(x: float, y: float, wp: np.ndarray, prog: np.ndarray, rem: np.n
     The piecewise intervals ``iv`` = (S, J1, …, Jk, G) with progress ``ivt`` each have their own
     safety band ``iveps``; C_i is the penalty term (Eq. 5) on the distance to interval i's segment.
     """
+    m = wp.shape[0]
+    if balanced:
+        # exact mode: the average potential (h(n, target) - h(n, root)) / 2 of each side; the two
+        # sides' keys then sum to a lower bound on any S-G path through both frontiers
+        return 0.5 * (_norm(kind, x - wp[m - 1, 0], y - wp[m - 1, 1])
+                      - _norm(kind, x - wp[0, 0], y - wp[0, 1]))
     t = ((x - sx) * lx + (y - sy) * ly) * inv_l2
     p = 1.0 - t if backward else t
-    m = wp.shape[0]
     i = 1
     while i < m - 1 and prog[i] <= p:
         i += 1
@@ -187,22 +197,18 @@ def _piecewise_h(x: float, y: float, wp: np.ndarray, prog: np.ndarray, rem: np.n
             j += 1
         d = _segment_distance(x, y, iv[j - 1, 0], iv[j - 1, 1], iv[j, 0], iv[j, 1])       # Eq. 4
         eps = iveps[j - 1]
-        if d > eps:
-            hval += beta * (np.exp(min(d - eps, dspan)) - 1.0)                             # Eq. 5
+        if d - eps >= dspan:
+            hval += beta * cap_exp                   # beyond d_cap the penalty is a constant
+        elif d > eps:
+            hval += beta * (np.exp(d - eps) - 1.0)                                         # Eq. 5
     return hval
 
 
 # ----------------------------------------------------------------------------- the search
-@njit(cache=True)
-def _grow(keys: np.ndarray, ties: np.ndarray, nodes: np.ndarray):
-    n = keys.shape[0]
-    k2 = np.empty(2 * n, np.float64)
-    t2 = np.empty(2 * n, np.float64)
-    n2 = np.empty(2 * n, np.int64)
-    k2[:n] = keys
-    t2[:n] = ties
-    n2[:n] = nodes
-    return k2, t2, n2
+_EMPTY_PATH = np.empty((0, 2), np.int64)
+#: ties toward larger G folded into the open-list key, ``F - TIE_EPS·G`` (as in ``astar``): the
+#: exact mode's cost is then optimal to a relative 2^-30.
+TIE_EPS = 2.0**-30
 
 
 @njit(cache=True)
@@ -220,16 +226,17 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
             wpf: np.ndarray, progf: np.ndarray, remf: np.ndarray,
             wpb: np.ndarray, progb: np.ndarray, remb: np.ndarray,
             iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray,
-            weight: float, beta: float, dspan: float, cardinality: bool,
+            weight: float, beta: float, dspan: float, alternation: int,
             g_f: np.ndarray, g_b: np.ndarray, par_f: np.ndarray, par_b: np.ndarray,
             mark_f: np.ndarray, mark_b: np.ndarray, base: int,
-            kf: np.ndarray, tf: np.ndarray, nf: np.ndarray,
-            kb: np.ndarray, tb: np.ndarray, nb: np.ndarray):
+            kf: np.ndarray, nf: np.ndarray, kb: np.ndarray, nb: np.ndarray):
     """Forward (from S) and, if ``bidirectional``, backward (from G) best-first search.
 
     ``mark[n] < base``: unseen on that side; ``== base``: open; ``== base + 1``: closed. Buffers are
     reused across queries (``base`` grows by 2 per query), so nothing of size h·w is cleared.
-    Returns ``(path, cost, expanded, generated, meet, heaps...)``.
+    Returns ``(path, cost, expanded, generated, meet_u, meet_v, overflow)``; ``overflow`` means an
+    open list ran out of room (the caller grows it and runs the query again; growing inside the
+    loop would make numba reload the arrays at every access and cost a factor of ~3).
     """
     sx = float(s % w)
     sy = float(s // w)
@@ -239,13 +246,16 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
     inv_l2 = 1.0 / l2 if l2 > 0.0 else 0.0
     opened = base
     closed = base + 1
+    offs = moves[:, 1] * w + moves[:, 0]        # flat index offset of each move
+    balanced = exact and bidirectional
+    cap_exp = np.exp(dspan) - 1.0               # exp(d_cap - ε) - 1, the penalty's ceiling / β
     # roots: S on the forward side, G on the backward side (each closed at its first expansion)
     g_f[s] = 0.0
     par_f[s] = s
     mark_f[s] = opened
     hs = _piecewise_h(sx, sy, wpf, progf, remf, False, iv, ivt, iveps, sx, sy, lx, ly, inv_l2,
-                      kind, weight, beta, dspan)
-    size_f = heap_push(kf, tf, nf, 0, hs, hs, s)
+                      kind, weight, beta, dspan, cap_exp, balanced)
+    size_f = heap4_push(kf, nf, 0, hs, s)
     size_b = 0
     generated = 1
     if bidirectional:
@@ -253,38 +263,41 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
         par_b[goal] = goal
         mark_b[goal] = opened
         hg = _piecewise_h(float(goal % w), float(goal // w), wpb, progb, remb, True,
-                          iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan)
-        size_b = heap_push(kb, tb, nb, 0, hg, hg, goal)
+                          iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan, cap_exp,
+                          balanced)
+        size_b = heap4_push(kb, nb, 0, hg, goal)
         generated += 1
     expanded = 0
     best = np.inf          # μ: cost of the best S–G connection seen so far
     meet_u = -1            # the connection is meet_u (forward side) -> meet_v (backward side)
     meet_v = -1
-    top_f = 0.0
-    top_b = 0.0
+    top_f = -np.inf
+    top_b = -np.inf
     side = 0
     while True:
         if not bidirectional:
             forward = True
-        elif cardinality:
+        elif alternation == 1:
             forward = size_f <= size_b     # Pohl's cardinality rule: grow the smaller frontier
         else:
             forward = side == 0            # strict alternation
         if forward:
             if size_f == 0:
                 break
-            top_f, u, size_f = heap_pop(kf, tf, nf, size_f)
+            top_f = kf[0]
+            u, size_f = heap4_pop(kf, nf, size_f)
             if mark_f[u] == closed:
                 continue
         else:
             if size_b == 0:
                 break
-            top_b, u, size_b = heap_pop(kb, tb, nb, size_b)
+            top_b = kb[0]
+            u, size_b = heap4_pop(kb, nb, size_b)
             if mark_b[u] == closed:
                 continue
         if bidirectional:
             side = 1 - side
-        if exact and bidirectional and best <= max(top_f, top_b):
+        if balanced and best <= top_f + top_b:
             break          # the bidirectional bound: no cheaper connection can exist
         expanded += 1
         ux = u % w
@@ -308,7 +321,7 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
             for k in range(nmoves):
                 if not (bits >> k) & 1:
                     continue
-                v = u + moves[k, 1] * w + moves[k, 0]
+                v = u + offs[k]
                 ng = gu + costs[k]
                 if bidirectional and mark_b[v] >= opened:
                     if not exact and mark_b[v] == closed:
@@ -330,10 +343,11 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
                         meet_u = v
                         meet_v = v
                     hv = _piecewise_h(float(v % w), float(v // w), wpf, progf, remf, False,
-                                      iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan)
+                                      iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan,
+                                      cap_exp, balanced)
                     if size_f >= kf.shape[0]:
-                        kf, tf, nf = _grow(kf, tf, nf)
-                    size_f = heap_push(kf, tf, nf, size_f, ng + hv, hv, v)
+                        return _EMPTY_PATH, np.inf, expanded, generated, -1, -1, True   # heap full
+                    size_f = heap4_push(kf, nf, size_f, ng + hv - TIE_EPS * ng, v)
                     generated += 1
             if met:
                 break
@@ -376,16 +390,16 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
                         meet_u = v
                         meet_v = v
                     hv = _piecewise_h(float(vx), float(vy), wpb, progb, remb, True,
-                                      iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan)
+                                      iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan,
+                                      cap_exp, balanced)
                     if size_b >= kb.shape[0]:
-                        kb, tb, nb = _grow(kb, tb, nb)
-                    size_b = heap_push(kb, tb, nb, size_b, ng + hv, hv, v)
+                        return _EMPTY_PATH, np.inf, expanded, generated, -1, -1, True
+                    size_b = heap4_push(kb, nb, size_b, ng + hv - TIE_EPS * ng, v)
                     generated += 1
             if met:
                 break
     if meet_u < 0:
-        return (np.empty((0, 2), np.int64), np.inf, expanded, generated, -1, -1,
-                kf, tf, nf, kb, tb, nb)
+        return _EMPTY_PATH, np.inf, expanded, generated, -1, -1, False
     # path: S ... meet_u (forward parents), then meet_v ... G (backward parents)
     nf_len = _chain_length(par_f, meet_u, s)
     nb_len = 0
@@ -405,12 +419,13 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
             path[i, 0] = v % w
             path[i, 1] = v // w
             v = par_b[v]
-    return path, best, expanded, generated, meet_u, meet_v, kf, tf, nf, kb, tb, nb
+    return path, best, expanded, generated, meet_u, meet_v, False
 
 
 # ----------------------------------------------------------------------------- workspace
 class _Workspace:
-    """Search buffers reused across queries on grids of the same size (stamped, never cleared)."""
+    """Search buffers reused across queries on grids of the same size (stamped, never cleared).
+    Module-global, so one process must not run two BJA* queries at once from different threads."""
 
     def __init__(self, n: int) -> None:
         self.g_f = np.empty(n, np.float64)
@@ -420,9 +435,13 @@ class _Workspace:
         self.mark_f = np.zeros(n, np.int64)
         self.mark_b = np.zeros(n, np.int64)
         self.base = 2
-        cap = 1 << 14
-        self.heap_f = (np.empty(cap, np.float64), np.empty(cap, np.float64), np.empty(cap, np.int64))
-        self.heap_b = (np.empty(cap, np.float64), np.empty(cap, np.float64), np.empty(cap, np.int64))
+        self.heap_f = self.heap_b = ()
+        self.grow_heaps(2 * n + 64)
+
+    def grow_heaps(self, cap: int) -> None:
+        """(Re)allocate both open lists with room for ``cap`` entries each."""
+        self.heap_f = (np.empty(cap, np.float64), np.empty(cap, np.int32))
+        self.heap_b = (np.empty(cap, np.float64), np.empty(cap, np.int32))
 
     def next_base(self) -> int:
         self.base += 2
@@ -441,28 +460,28 @@ def _workspace(n: int) -> _Workspace:
 
 
 # ----------------------------------------------------------------------------- way-points
-def _waypoints(points: list[tuple[int, int]], progress: np.ndarray,
+def _waypoints(points: list[tuple[int, int]], progress: list[float],
                kind: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Way-points of one side (root first, target last; repeats dropped), their progress from that
     side, and the H-cost from each way-point to the target along the way-points."""
     keep = [0] + [i for i in range(1, len(points)) if points[i] != points[i - 1]]
     if len(keep) == 1:
         keep.append(0)
-    wp = np.array([points[i] for i in keep], np.float64)
-    prog = np.array([progress[i] for i in keep], np.float64)
-    rem = np.zeros(len(keep), np.float64)
-    for i in range(len(keep) - 2, -1, -1):
-        rem[i] = rem[i + 1] + _norm(kind, wp[i, 0] - wp[i + 1, 0], wp[i, 1] - wp[i + 1, 1])
-    return wp, prog, rem
+    pts = [points[i] for i in keep]
+    rem = [0.0] * len(pts)
+    for i in range(len(pts) - 2, -1, -1):
+        rem[i] = rem[i + 1] + _norm(kind, float(pts[i][0] - pts[i + 1][0]), float(pts[i][1] - pts[i + 1][1]))
+    return (np.array(pts, np.float64), np.array([progress[i] for i in keep], np.float64),
+            np.array(rem, np.float64))
 
 
-def _progress(cells: list[tuple[int, int]], start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray:
-    """Projection parameter t of each cell on S→G (0 at S, 1 at G)."""
-    d = np.subtract(goal, start).astype(np.float64)
-    l2 = float(d @ d)
-    if l2 == 0.0:
-        return np.zeros(len(cells))
-    return (np.asarray(cells, np.float64).reshape(-1, 2) - start) @ d / l2
+def _progress(cells, start: tuple[int, int], goal: tuple[int, int]) -> list[float]:
+    """Projection parameter t of each cell on S→G (0 at S, 1 at G); plain Python for a few points."""
+    dx, dy = goal[0] - start[0], goal[1] - start[1]
+    l2 = dx * dx + dy * dy
+    if l2 == 0:
+        return [0.0] * len(cells)
+    return [((x - start[0]) * dx + (y - start[1]) * dy) / l2 for x, y in cells]
 
 
 def _intervals(s: tuple[int, int], g: tuple[int, int], jumps: list[tuple[int, int]],
@@ -472,16 +491,14 @@ def _intervals(s: tuple[int, int], g: tuple[int, int], jumps: list[tuple[int, in
     the interval, so the detour around an obstacle on the line is not penalised while the open
     stretches keep the tight band ε."""
     pts = [s] + [j for j in jumps if j != s and j != g] + [g]
-    iv = np.array(pts, np.float64)
     ivt = _progress(pts, s, g)
-    iveps = np.full(len(pts) - 1, epsilon)
-    if selection is not None and selection.runs:
-        mids = [(np.add(a, b) / 2.0) for a, b in selection.flanks]
-        t_run = _progress([tuple(m) for m in mids], s, g)
-        for t, d1 in zip(t_run, selection.d1, strict=True):
-            i = int(np.clip(np.searchsorted(ivt, t, side="right") - 1, 0, len(iveps) - 1))
+    iveps = [epsilon] * (len(pts) - 1)
+    if selection is not None and len(selection.runs):
+        mids = [((a[0] + b[0]) / 2, (a[1] + b[1]) / 2) for a, b in selection.flanks.tolist()]
+        for t, d1 in zip(_progress(mids, s, g), selection.d1.tolist(), strict=True):
+            i = min(max(bisect_right(ivt, t) - 1, 0), len(iveps) - 1)   # the run's interval
             iveps[i] = max(iveps[i], epsilon + 0.5 * d1)
-    return iv, ivt, iveps
+    return np.array(pts, np.float64), np.array(ivt, np.float64), np.array(iveps, np.float64)
 
 
 # ----------------------------------------------------------------------------- public API
@@ -530,20 +547,26 @@ def bja_star(grid: GridMap | np.ndarray, start: tuple[int, int], goal: tuple[int
 
     Options (each improvement is a switch; unknown options raise ``ValueError``):
 
-    * ``jump_points=True`` — jump points on S→G split the piecewise heuristic (§2.1.2);
-    * ``bidirectional=True`` — forward and backward search towards the meeting node (§2.1.3);
+    * ``jump_points=True`` — jump points on S→G split it into the piecewise intervals (§2.1.2);
+    * ``bidirectional=True`` — forward and backward search by way of the meeting node (§2.1.3);
     * ``neighbourhood=24`` — 24 (with the open-area rule) or 8 (§2.1.1);
     * ``mode="fast"`` — stop at the first meeting (the paper); ``"exact"``: optimal for the
       neighbourhood (admissible keys, bidirectional bound);
     * ``heuristic=None`` — base H of the fast mode: ``"nbh"`` (default; the neighbourhood's
       free-space cost), ``"octile"``, ``"euclidean"`` (Eq. 3), ``"manhattan"`` (Eq. 2);
-    * ``beta``, ``epsilon``, ``d_cap`` — penalty term ``C_i = β·(exp(min(d_n, d_cap) − ε) − 1)`` for
-      ``d_n > ε`` (Eq. 5); ``beta=0`` switches it off;
+    * ``beta``, ``epsilon``, ``d_cap`` — penalty term ``C_i = β·(exp(min(d_n − ε_i, d_cap − ε)) − 1)``
+      for ``d_n > ε_i`` (Eq. 5), ``ε_i`` = ``epsilon`` widened by half the thickest obstacle run in
+      interval i; ``beta=0`` switches it off;
+    * ``weight=1`` — factor on H in the fast mode (not in the paper; > 1 is greedier);
     * ``jump_threshold=3`` — cells a free stretch of S→G must span to get a jump point;
-    * ``meeting_step=10`` — the step m of the meeting-node search (Fig. 4).
+    * ``meeting_step=10`` — the step m of the meeting-node search (Fig. 4);
+    * ``alternation="strict"`` — one expansion per side in turn, or ``"cardinality"`` (the side
+      with the smaller open list expands).
 
-    ``result.info`` holds ``jump_points`` (k×2), ``meeting_node``, ``intervals`` (the way-point
-    polylines of each side), ``cost``, ``mode`` and the full ``jump_selection``/``meeting`` records.
+    ``result.info`` holds ``jump_points`` (k×2), ``meeting_node``, ``intervals`` (``points`` S, J1…G
+    and their bands ``epsilon``; ``heuristic_forward``/``_backward`` the way-points of each side's
+    H), ``cost``, ``meet`` (the joining link), ``mode`` and the full ``jump_selection`` /
+    ``meeting`` records.
     """
     return _bja(grid, start, goal, "bja_star", options)
 
@@ -589,7 +612,7 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     jumps: list[tuple[int, int]] = []
     if opt["jump_points"]:
         selection = select_jump_points(blocked, s, g, int(opt["jump_threshold"]))
-        jumps = [tuple(int(c) for c in j) for j in selection.jump_points]
+        jumps = [(x, y) for x, y in selection.jump_points.tolist()]
     meeting: MeetingNode | None = None
     if bidirectional:
         meeting = find_meeting_node(blocked, s, g, int(opt["meeting_step"]))
@@ -606,7 +629,7 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     fpts = [s, meeting.cell, g] if bidirectional and not exact else [s, g]
     bpts = fpts[::-1]
     wpf, progf, remf = _waypoints(fpts, _progress(fpts, s, g), kind)
-    wpb, progb, remb = _waypoints(bpts, 1.0 - _progress(bpts, s, g), kind)
+    wpb, progb, remb = _waypoints(bpts, [1.0 - t for t in _progress(bpts, s, g)], kind)
     # ... and the piecewise intervals (S, J1, ..., Jk, G) carry the penalty term, each with its band
     iv, ivt, iveps = _intervals(s, g, jumps, selection, float(opt["epsilon"]))
     info["intervals"] = {"points": iv.astype(np.int64), "epsilon": iveps,
@@ -615,19 +638,20 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
         info["intervals"]["heuristic_backward"] = wpb.astype(np.int64)
     # §2.1.1 move legality (cached per grid)
     mask = _masks_for(grid, nbh)
-    moves = MOVES_24
-    costs = move_costs(MOVES_24)
+    moves, costs = MOVES_24, _COSTS_24
     ws = _workspace(grid.height * grid.width)
-    base = ws.next_base()
-    out = _search(mask, grid.height, grid.width, moves, costs, nbh,
-                  s[1] * grid.width + s[0], g[1] * grid.width + g[0], bidirectional, exact, kind,
-                  wpf, progf, remf, wpb, progb, remb, iv, ivt, iveps,
-                  weight, beta, float(opt["d_cap"]) - float(opt["epsilon"]),
-                  opt["alternation"] == "cardinality",
-                  ws.g_f, ws.g_b, ws.par_f, ws.par_b, ws.mark_f, ws.mark_b, base,
-                  *ws.heap_f, *ws.heap_b)
-    path, cost, expanded, generated, meet_u, meet_v = out[:6]
-    ws.heap_f, ws.heap_b = out[6:9], out[9:12]
+    while True:
+        out = _search(mask, grid.height, grid.width, moves, costs, nbh,
+                      s[1] * grid.width + s[0], g[1] * grid.width + g[0], bidirectional, exact, kind,
+                      wpf, progf, remf, wpb, progb, remb, iv, ivt, iveps,
+                      weight, beta, float(opt["d_cap"]) - float(opt["epsilon"]),
+                      ALTERNATIONS.index(opt["alternation"]),
+                      ws.g_f, ws.g_b, ws.par_f, ws.par_b, ws.mark_f, ws.mark_b, ws.next_base(),
+                      *ws.heap_f, *ws.heap_b)
+        path, cost, expanded, generated, meet_u, meet_v, overflow = out
+        if not overflow:
+            break
+        ws.grow_heaps(2 * len(ws.heap_f[0]))     # rare: the buffers stay grown for later queries
     dt = time.perf_counter() - t0
     if len(path) == 0:
         return PlanResult.failure(f"no path from {s} to {g}: the goal is not reachable", method=name,

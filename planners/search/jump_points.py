@@ -18,62 +18,123 @@ points split S→G into the piecewise intervals (S, J1, …, Jk, G) of the piece
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-from planners.geometry import supercover
-
-
-@dataclass(frozen=True)
-class FreeStretch:
-    """A maximal run of free cells on the line: first and last cell (x, y), span in cells."""
-
-    first: tuple[int, int]
-    last: tuple[int, int]
-    span: float
-    open: bool
+from planners.geometry import _supercover, supercover
 
 
 @dataclass(frozen=True)
 class JumpPointSelection:
-    """Everything §2.1.2 computes, kept so it can be plotted and tested.
+    """Everything §2.1.2 computes, kept so it can be plotted and tested (all numpy arrays).
 
     ``line`` holds the supercover cells of S→G ordered from S to G; ``runs`` the ``(first, last)``
-    index pairs (into ``line``) of each blocked run; ``flanks`` the free cells before/after each run;
-    ``d1`` one distance per run; ``d2``/``d3`` as in the paper (``nan`` when the line is free);
-    ``stretches`` the free stretches between runs; ``jump_points`` a ``(k, 2)`` int array ordered
-    from S to G.
+    index pairs (into ``line``) of each blocked run; ``flanks`` the free cells before/after each run
+    ``(r, 2, 2)``; ``d1`` one distance per run; ``d2``/``d3`` as in the paper (``nan`` when the line
+    is free); ``stretches`` the ``(first, last)`` index pairs of the free stretches between the runs,
+    ``spans`` how many cells each spans and ``open`` whether it is an open area; ``jump_points`` a
+    ``(k, 2)`` int array ordered from S to G.
     """
 
     line: np.ndarray
-    runs: list[tuple[int, int]] = field(default_factory=list)
-    flanks: list[tuple[tuple[int, int], tuple[int, int]]] = field(default_factory=list)
-    d1: list[float] = field(default_factory=list)
-    d2: float = float("nan")
-    d3: float = float("nan")
-    stretches: list[FreeStretch] = field(default_factory=list)
-    jump_points: np.ndarray = field(default_factory=lambda: np.empty((0, 2), np.int64))
+    runs: np.ndarray
+    flanks: np.ndarray
+    d1: np.ndarray
+    d2: float
+    d3: float
+    stretches: np.ndarray
+    spans: np.ndarray
+    open: np.ndarray
+    jump_points: np.ndarray
+
+
+@njit(cache=True)
+def _line_cells(sx: int, sy: int, gx: int, gy: int) -> np.ndarray:
+    cells = _supercover(sx, sy, gx, gy)              # ordered by column, then row
+    dx = gx - sx
+    dy = gy - sy
+    scale = 8 * (dx * dx + dy * dy) + 1               # > any squared distance to S on the line
+    key = np.empty(cells.shape[0], np.int64)
+    for i in range(cells.shape[0]):
+        rx = cells[i, 0] - sx
+        ry = cells[i, 1] - sy
+        # (projection on S→G, squared distance to S) packed into one exact integer key
+        key[i] = (rx * dx + ry * dy) * scale + rx * rx + ry * ry
+    return cells[np.argsort(key, kind="mergesort")]   # stable: exact ties keep column order
 
 
 def line_cells(start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray:
     """Supercover cells of the centre-to-centre segment S→G, ordered from S to G.
 
     Cells are sorted by the projection of their centre on S→G (ties — the two cells touched at a
-    lattice corner — by their distance to S, then by index, so the order is deterministic).
+    lattice corner — by their distance to S, then by column, so the order is deterministic).
     """
-    cells = supercover(start, goal)
-    s = np.asarray(start, np.float64)
-    d = np.asarray(goal, np.float64) - s
-    rel = cells.astype(np.float64) - s
-    proj = rel @ d
-    dist = np.hypot(rel[:, 0], rel[:, 1])
-    order = np.lexsort((cells[:, 1], cells[:, 0], dist, proj))
-    return cells[order]
+    sx, sy, gx, gy = int(start[0]), int(start[1]), int(goal[0]), int(goal[1])
+    if max(abs(gx - sx), abs(gy - sy)) > 20_000:      # the packed key would overflow int64
+        cells = supercover(start, goal)
+        rel = cells - np.array([sx, sy])
+        d = np.array([gx - sx, gy - sy])
+        return cells[np.lexsort((cells[:, 0], (rel ** 2).sum(axis=1), rel @ d))]
+    return _line_cells(sx, sy, gx, gy)
 
 
-def _dist(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.hypot(*(np.asarray(a, np.float64) - np.asarray(b, np.float64))))
+def _dist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Euclidean distances between matching rows of two ``(n, 2)`` cell arrays."""
+    d = (a - b).astype(np.float64)
+    return np.hypot(d[:, 0], d[:, 1])
+
+
+@njit(cache=True)
+def _scan(blocked: np.ndarray, line: np.ndarray, threshold: float):
+    """One pass along the line: blocked runs and free stretches (index pairs into ``line``), each
+    stretch's span in cells (counting both end cells), whether it is open (span >= threshold), and
+    for each open stretch the index of its free cell nearest the midpoint of its end centres."""
+    n = line.shape[0]
+    runs = np.empty((n, 2), np.int64)
+    free = np.empty((n, 2), np.int64)
+    nr = 0
+    nf = 0
+    i = 0
+    while i < n:
+        j = i
+        occ = blocked[line[i, 1], line[i, 0]]
+        while j + 1 < n and blocked[line[j + 1, 1], line[j + 1, 0]] == occ:
+            j += 1
+        if occ:
+            runs[nr, 0] = i
+            runs[nr, 1] = j
+            nr += 1
+        else:
+            free[nf, 0] = i
+            free[nf, 1] = j
+            nf += 1
+        i = j + 1
+    spans = np.empty(nf, np.float64)
+    is_open = np.zeros(nf, np.bool_)
+    jump_idx = np.empty(nf, np.int64)
+    nj = 0
+    for k in range(nf):
+        a = free[k, 0]
+        b = free[k, 1]
+        ex = float(line[b, 0] - line[a, 0])
+        ey = float(line[b, 1] - line[a, 1])
+        spans[k] = np.sqrt(ex * ex + ey * ey) + 1.0
+        if spans[k] >= threshold - 1e-9:
+            is_open[k] = True
+            mx = 0.5 * (line[a, 0] + line[b, 0])
+            my = 0.5 * (line[a, 1] + line[b, 1])
+            best = a
+            bd = np.inf
+            for c in range(a, b + 1):
+                d = (line[c, 0] - mx) ** 2 + (line[c, 1] - my) ** 2
+                if d < bd:
+                    bd = d
+                    best = c
+            jump_idx[nj] = best
+            nj += 1
+    return runs[:nr].copy(), free[:nf].copy(), spans, is_open, jump_idx[:nj].copy()
 
 
 def select_jump_points(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
@@ -81,40 +142,21 @@ def select_jump_points(blocked: np.ndarray, start: tuple[int, int], goal: tuple[
     """Select the jump points of S→G on the occupancy grid ``blocked`` (``[y, x]``, True = blocked).
 
     ``threshold`` is the least number of cells a free stretch must span to count as an open area.
-    Start and goal must be free cells of the grid (the planner checks that first).
+    Start and goal must be free cells of the grid (the planner checks that first). Vectorised:
+    no per-cell Python.
     """
     if isinstance(threshold, bool) or not isinstance(threshold, (int, np.integer)) or threshold < 1:
         raise ValueError(f"jump_threshold must be an integer >= 1 (cells), got {threshold!r}")
     line = line_cells(start, goal)
     h, w = blocked.shape
-    inside = (line[:, 0] >= 0) & (line[:, 0] < w) & (line[:, 1] >= 0) & (line[:, 1] < h)
-    if not inside.all():
+    if line[:, 0].min() < 0 or line[:, 1].min() < 0 or line[:, 0].max() >= w or line[:, 1].max() >= h:
         raise ValueError(f"the line from {tuple(start)} to {tuple(goal)} leaves the {w}x{h} map")
-    occ = blocked[line[:, 1], line[:, 0]]
-    # Blocked runs: rising and falling edges of the occupancy along the line.
-    edges = np.diff(np.concatenate(([0], occ.astype(np.int8), [0])))
-    run_first = np.flatnonzero(edges == 1)
-    run_last = np.flatnonzero(edges == -1) - 1
-    runs = [(int(a), int(b)) for a, b in zip(run_first, run_last, strict=True)]
-    # Free stretches: the complement of the runs (S and G are free, so the line starts and ends free).
-    free_first = np.concatenate(([0], run_last + 1))
-    free_last = np.concatenate((run_first - 1, [len(line) - 1]))
-    flanks = [(tuple(int(v) for v in line[a - 1]), tuple(int(v) for v in line[b + 1])) for a, b in runs]
-    d1 = [_dist(line[a - 1], line[b + 1]) for a, b in runs]
-    d2 = _dist(line[0], line[run_first[0] - 1]) if runs else float("nan")
-    d3 = _dist(line[run_last[-1] + 1], line[-1]) if runs else float("nan")
-    stretches: list[FreeStretch] = []
-    jump_points: list[tuple[int, int]] = []
-    for a, b in zip(free_first, free_last, strict=True):
-        span = _dist(line[a], line[b]) + 1.0  # cells covered, counting both end cells
-        is_open = span >= threshold - 1e-9
-        stretches.append(FreeStretch(tuple(int(v) for v in line[a]), tuple(int(v) for v in line[b]),
-                                     span, bool(is_open)))
-        if is_open:
-            # the jump point: the cell of the stretch nearest the midpoint of its two end centres
-            mid = 0.5 * (line[a] + line[b]).astype(np.float64)
-            seg = line[a:b + 1].astype(np.float64)
-            k = int(np.argmin(np.hypot(seg[:, 0] - mid[0], seg[:, 1] - mid[1])))
-            jump_points.append((int(line[a + k, 0]), int(line[a + k, 1])))
-    jp = np.array(jump_points, dtype=np.int64).reshape(-1, 2)
-    return JumpPointSelection(line, runs, flanks, d1, d2, d3, stretches, jp)
+    runs, stretches, spans, is_open, jump_idx = _scan(blocked, line, float(threshold))
+    # The nearest free cells in front of and behind each run, and the paper's d1, d2, d3.
+    before, after = line[runs[:, 0] - 1], line[runs[:, 1] + 1]
+    flanks = np.stack([before, after], axis=1)
+    d1 = _dist(before, after)
+    d2 = float(_dist(line[:1], before[:1])[0]) if len(runs) else float("nan")
+    d3 = float(_dist(after[-1:], line[-1:])[0]) if len(runs) else float("nan")
+    jump_points = line[jump_idx]
+    return JumpPointSelection(line, runs, flanks, d1, d2, d3, stretches, spans, is_open, jump_points)

@@ -1,0 +1,469 @@
+"""The paper's fusion of global planning and the DWA (§2.3, Fig. 6): ``BJADWAPlanner``.
+
+1. **Global path.** BJA* (``planners.plan(..., method="bja_star")``) on the grid inflated by half
+   the car's width (falling back to the raw grid when the inflated one disconnects start and
+   goal), then post-processing (key nodes, redundant-node removal, cubic Bézier corners:
+   ``planners.smoothing.smooth_path``) into the reference path, a world polyline in metres.
+2. **Local tracking.** Each control step the car is projected onto the reference path (its
+   progress ``s`` only moves forward, within a window), and the DWA gets the stretch of path
+   ahead (for the path tangent θ_p of Eq. 10 and each rollout's local goal of Eq. 11) and the
+   look-ahead point at ``s + horizon·v_max + lookahead`` (the classic DWA's goal).
+3. **Gap acceptance.** Before the car enters a stretch of the path that a mover will occupy while
+   the car would be there (constant-velocity prediction over several seconds — longer than the
+   DWA's horizon), it gets a stop line in front of that stretch and waits: the stop-and-wait of
+   the paper's oncoming-car scenario, and waiting for a gap when crossing traffic.
+4. **Global correction.** The reference path is replanned from the car's position when the car
+   strays more than ``replan_deviation`` m from it, and — with the blocking movers marked as
+   obstacles — when the car has been stopped with nothing admissible (or a stop command) for
+   ``blocked_timeout`` s (a parked or slow mover sitting on the path).
+
+The planner knows nothing of Gymnasium: :mod:`planners.simulation` runs it on a grid with moving
+discs, and :class:`agents.expert.ExpertPolicy` wraps it for the env.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from planners.api import METHODS, plan
+from planners.dwa import ClassicDWA, DWAResult, ImprovedDWA, _DWABase, mover_discs
+from planners.grid import GridMap
+from planners.obstacles import MovingObstacles
+from planners.vehicle import VehicleParams
+
+
+@dataclass(frozen=True)
+class FusionConfig:
+    """Global planning and tracking parameters of :class:`BJADWAPlanner`.
+
+    ``global_method``: a ``planners.METHODS`` name; ``smoothing``: post-process the global path;
+    ``plan_inflation``: grid inflation (m) for global planning, ``None`` = half the car's width;
+    ``lookahead`` (m): the DWA's local goal lies this far beyond the reach of its rollouts
+    (``horizon × max_speed``) along the path; ``replan_deviation`` (m); ``blocked_timeout`` (s);
+    ``blocker_range`` (m): movers this close to the car are marked when replanning around a blocker;
+    ``goal_tolerance`` (m): the car stops within this distance of the goal.
+
+    Gap acceptance (``conflict_check``): the path ahead (``conflict_distance`` m) is checked against
+    the movers' constant-velocity predictions (``conflict_horizon`` s): a path point is in conflict
+    when a mover comes within its radius + half the car's width + ``conflict_lateral`` m while the
+    car (driving at full speed to enter, at 70 % of it to leave, ± ``conflict_time_buffer`` s) would
+    be there. The car then gets a stop line ``stop_buffer`` m before the first conflict — unless it
+    can no longer stop before it (it is committed and the DWA's own checks carry it through).
+    While a stop line stands, the path is replanned at most every ``conflict_replan_interval`` s
+    with the movers' predicted sweeps (``conflict_horizon`` s) marked as obstacles; a path around
+    them replaces the reference, otherwise the car waits.
+    """
+
+    global_method: str = "bja_star"
+    smoothing: bool = True
+    plan_inflation: float | None = None
+    lookahead: float = 1.0
+    replan_deviation: float = 1.0
+    blocked_timeout: float = 4.0
+    blocker_range: float = 3.0
+    goal_tolerance: float = 0.5
+    conflict_check: bool = True
+    conflict_horizon: float = 8.0
+    conflict_distance: float = 10.0
+    conflict_lateral: float = 0.15
+    conflict_time_buffer: float = 1.0
+    stop_buffer: float = 0.3
+    conflict_replan_interval: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.global_method not in METHODS:
+            raise ValueError(
+                f"FusionConfig.global_method: unknown planning method {self.global_method!r}; "
+                f"choose one of {sorted(METHODS)}")
+        for f in fields(self):
+            val = getattr(self, f.name)
+            if f.name in ("global_method", "smoothing", "conflict_check") or val is None:
+                continue
+            if not (np.isfinite(val) and val >= 0):
+                raise ValueError(f"FusionConfig.{f.name} must be finite and >= 0, got {val}")
+        for key in ("lookahead", "replan_deviation", "blocked_timeout"):
+            if getattr(self, key) <= 0:
+                raise ValueError(f"FusionConfig.{key} must be > 0, got {getattr(self, key)}")
+
+
+@dataclass
+class FusionStep:
+    """One control step of the fused planner: the command, the DWA's result, the local goal,
+    the car's progress/deviation along the path and whether the path was replanned (and why)."""
+
+    command: tuple[float, float]
+    dwa: DWAResult | None
+    target: np.ndarray
+    progress: float
+    deviation: float
+    replanned: str = ""
+    done: bool = False
+    plan_ms: float = 0.0
+
+
+def resample_polyline(points: np.ndarray, spacing: float) -> np.ndarray:
+    """Insert points so that consecutive points of the polyline are at most ``spacing`` apart."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    if len(pts) < 2:
+        return pts.copy()
+    seg = np.diff(pts, axis=0)
+    n = np.maximum(1, np.ceil(np.hypot(seg[:, 0], seg[:, 1]) / spacing).astype(np.int64))
+    parts = [pts[i] + seg[i] * (np.arange(n[i])[:, None] / n[i]) for i in range(len(seg))]
+    parts.append(pts[-1:])
+    return np.concatenate(parts)
+
+
+class BJADWAPlanner:
+    """BJA* + post-processing + improved DWA (paper §2.3), or any global method + any DWA.
+
+    >>> planner = BJADWAPlanner(grid, VehicleParams(), dt=0.1)
+    >>> planner.reset(state, goal)                 # plans the reference path
+    >>> step = planner.step(state, movers)         # step.command = (v, δ)
+
+    ``classic()`` builds the paper's baseline: A* (raw path, no post-processing) + classic DWA.
+    """
+
+    def __init__(self, grid: GridMap, vehicle: VehicleParams | None = None,
+                 dwa: _DWABase | None = None, config: FusionConfig | None = None,
+                 dt: float = 0.1) -> None:
+        if not isinstance(grid, GridMap):
+            raise ValueError(f"BJADWAPlanner needs a planners.GridMap, got {type(grid).__name__}")
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"BJADWAPlanner: control period dt must be > 0, got {dt}")
+        self.grid = grid
+        self.vehicle = vehicle or VehicleParams()
+        self.dwa = dwa or ImprovedDWA(self.vehicle)
+        self.config = config or FusionConfig()
+        self.dt = float(dt)
+        inflation = self.config.plan_inflation
+        self._inflation = 0.5 * self.vehicle.width if inflation is None else float(inflation)
+        self._plan_grid = GridMap(grid.inflated(self._inflation), grid.resolution, grid.name + "+infl")
+        self.reference_path = np.empty((0, 2))
+        self.goal = np.zeros(2)
+        self._s = np.empty(0)
+        self.progress = 0.0
+        self.blocked_time = 0.0
+        self.replans = 0
+        self.global_plan_ms = 0.0
+        #: arc length of the current stop line (gap acceptance), or None
+        self.stop_line: float | None = None
+        self._since_conflict_plan = np.inf
+        self.last_sharp_turn = 0.0
+
+    @classmethod
+    def classic(cls, grid: GridMap, vehicle: VehicleParams | None = None, dt: float = 0.1,
+                **config: object) -> BJADWAPlanner:
+        """The paper's "A* + DWA" baseline: raw A* path, classic (Fox et al.) DWA."""
+        vehicle = vehicle or VehicleParams()
+        cfg = FusionConfig(**{"global_method": "astar", "smoothing": False, "conflict_check": False,
+                              **config})  # type: ignore
+        return cls(grid, vehicle, ClassicDWA(vehicle), cfg, dt)
+
+    # ------------------------------------------------------------------ global planning
+    def plan_reference(self, start_xy: np.ndarray, goal_xy: np.ndarray,
+                       extra_blocked: np.ndarray | None = None) -> np.ndarray | None:
+        """The reference path (world metres) from ``start_xy`` to ``goal_xy``; ``None`` if no path.
+
+        ``extra_blocked`` (bool mask like ``grid.blocked``) marks additional obstacles (blockers).
+        """
+        t0 = time.perf_counter()
+        start = tuple(int(c) for c in self.grid.world_to_cell(start_xy))
+        goal = tuple(int(c) for c in self.grid.world_to_cell(goal_xy))
+        method = self.config.global_method
+        path = None
+        for base in (self._plan_grid, self.grid):
+            g = base if extra_blocked is None else base.with_blocked(extra_blocked)
+            if not (g.is_free(start) and g.is_free(goal)):
+                continue
+            result = plan(g, start, goal, method=method)
+            if result.success:
+                path, self.last_sharp_turn = self._post_process(base, result.path)
+                break
+        self.global_plan_ms += (time.perf_counter() - t0) * 1e3
+        if path is None:
+            return None
+        path = np.concatenate([np.asarray(start_xy, float)[None], path[1:-1],
+                               np.asarray(goal_xy, float)[None]]) if len(path) >= 2 else path
+        return resample_polyline(path, 0.5 * self.grid.resolution)
+
+    def _post_process(self, base: GridMap, cells: np.ndarray) -> tuple[np.ndarray, float]:
+        """Cell path → world polyline (post-processing of paper §2.3 when ``smoothing``) and the
+        largest deflection (rad) of a corner the smoothing had to leave sharp (0 if none)."""
+        if self.config.smoothing:
+            try:
+                from planners.smoothing import smooth_path
+            except ModuleNotFoundError:
+                smooth_path = None
+            if smooth_path is not None:
+                res = smooth_path(self.grid, cells, clearance=self._inflation,
+                                  max_curvature=self.vehicle.max_curvature)
+                sharp = [abs(c.deflection) for c in res.sharp_corners]
+                return np.asarray(res.path, dtype=np.float64), max(sharp, default=0.0)
+        return self.grid.cell_to_world(cells), 0.0
+
+    def set_reference(self, path: np.ndarray) -> None:
+        """Track ``path`` ((N, 2) metres) from now on."""
+        path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+        if len(path) == 0 or not np.all(np.isfinite(path)):
+            raise ValueError("reference path must be a non-empty finite (N, 2) array")
+        if len(path) == 1:
+            path = np.concatenate([path, path])
+        self.reference_path = path
+        seg = np.hypot(*np.diff(path, axis=0).T)
+        self._s = np.concatenate([[0.0], np.cumsum(seg)])
+        self.progress = 0.0
+
+    def reset(self, state: np.ndarray, goal: np.ndarray, reference_path: np.ndarray | None = None,
+              movers: MovingObstacles | None = None) -> None:
+        """Start an episode: plan the reference path from ``state`` to ``goal`` (or use the one given);
+        with ``movers`` (and ``conflict_check``) a path keeping out of their predicted sweeps is
+        preferred when an acceptable one exists."""
+        state = np.asarray(state, dtype=np.float64).reshape(5)
+        self.goal = np.asarray(goal, dtype=np.float64).reshape(2)
+        self.blocked_time = 0.0
+        self.replans = 0
+        self.global_plan_ms = 0.0
+        self.stop_line = None
+        self._since_conflict_plan = np.inf
+        if reference_path is None:
+            reference_path = self.plan_reference(state[:2], self.goal)
+            if reference_path is None:   # nothing connects: head straight for the goal
+                reference_path = np.stack([state[:2], self.goal])
+        self.set_reference(reference_path)
+        if movers is not None and self.config.conflict_check and len(movers):
+            # prefer, from the start, a path that keeps out of the movers' predicted sweeps
+            mask = self._sweep_mask(state, movers)
+            new = None if mask is None else self.plan_reference(state[:2], self.goal, extra_blocked=mask)
+            if new is not None and self._acceptable_detour(state, new):
+                self.set_reference(new)
+
+    # ------------------------------------------------------------------ tracking
+    def _project(self, xy: np.ndarray) -> tuple[float, float]:
+        """Progress (arc length) and distance of the car's projection, searched forward from the
+        current progress (window −0.5 m … +lookahead + 2 m) so that loops are not short-cut."""
+        path, s = self.reference_path, self._s
+        lo = np.searchsorted(s, self.progress - 0.5, side="right") - 1
+        hi = np.searchsorted(s, self.progress + 2.0 * self.config.replan_deviation + 2.0, side="right")
+        lo = max(lo, 0)
+        hi = min(max(hi, lo + 2), len(path))
+        a = path[lo:hi - 1]
+        b = path[lo + 1:hi]
+        d = b - a
+        l2 = np.maximum((d * d).sum(axis=1), 1e-12)
+        u = np.clip(((xy - a) * d).sum(axis=1) / l2, 0.0, 1.0)
+        q = a + u[:, None] * d
+        dist = np.hypot(*(q - xy).T)
+        k = int(np.argmin(dist))
+        prog = s[lo + k] + u[k] * (s[lo + k + 1] - s[lo + k])
+        return max(float(prog), self.progress), float(dist[k])
+
+    def point_at(self, s_query: float) -> np.ndarray:
+        """The reference path's point at arc length ``s_query`` (clipped to the path)."""
+        s = self._s
+        s_query = min(max(s_query, 0.0), float(s[-1]))
+        return np.array([np.interp(s_query, s, self.reference_path[:, 0]),
+                         np.interp(s_query, s, self.reference_path[:, 1])])
+
+    def _local_path(self, s_from: float, s_to: float) -> tuple[np.ndarray, float]:
+        """The stretch of path covering ``[s_from, s_to]`` (at most 60 points) and the arc length of
+        its first point."""
+        s = self._s
+        lo = max(int(np.searchsorted(s, s_from, side="right")) - 1, 0)
+        hi = min(int(np.searchsorted(s, s_to, side="left")) + 1, len(s))
+        pts = self.reference_path[lo:max(hi, lo + 2)]
+        if len(pts) > 60:
+            pts = pts[np.linspace(0, len(pts) - 1, 60).astype(np.int64)]
+        return pts, float(s[lo])
+
+    def _time_to(self, ds: np.ndarray, v0: float, v_cruise: float) -> np.ndarray:
+        """Time for the car to cover ``ds`` m from speed ``v0``, accelerating at its limit to
+        ``v_cruise`` (0 for ``ds <= 0``)."""
+        a = self.vehicle.max_accel
+        v0 = min(max(v0, 0.0), v_cruise)
+        d_acc = (v_cruise ** 2 - v0 ** 2) / (2 * a)
+        ds = np.maximum(ds, 0.0)
+        t_acc = (-v0 + np.sqrt(v0 ** 2 + 2 * a * np.minimum(ds, d_acc))) / a
+        return t_acc + np.maximum(ds - d_acc, 0.0) / v_cruise
+
+    def _conflict_stop(self, state: np.ndarray, movers: MovingObstacles | None) -> float | None:
+        """Arc length of the stop line before the first path point a mover will occupy when the
+        car would be there (see :class:`FusionConfig`), or ``None``."""
+        cfg = self.config
+        pos, vel, rad = mover_discs(movers)
+        if len(pos) == 0:
+            return None
+        s0 = self.progress
+        s_end = min(s0 + cfg.conflict_distance, float(self._s[-1]))
+        if s_end <= s0:
+            return None
+        s_q = np.arange(s0, s_end, 0.25)
+        pts = np.stack([np.interp(s_q, self._s, self.reference_path[:, 0]),
+                        np.interp(s_q, self._s, self.reference_path[:, 1])], axis=1)
+        half_len, half_w = 0.5 * self.vehicle.length, 0.5 * self.vehicle.width
+        # when each mover disc is within R of each path point: |d + v t| <= R, t in [0, T]
+        d = pos[None, :, :] - pts[:, None, :]
+        big_r = rad[None, :] + half_w + cfg.conflict_lateral
+        a = (vel ** 2).sum(axis=1)[None, :]
+        b = 2.0 * (d * vel[None]).sum(axis=2)
+        c = (d ** 2).sum(axis=2) - big_r ** 2
+        still = a < 1e-9
+        disc = b * b - 4.0 * np.where(still, 1.0, a) * c
+        root = np.sqrt(np.maximum(disc, 0.0))
+        a_safe = np.where(still, 1.0, a)
+        t_in = np.where(still, np.where(c <= 0, 0.0, np.inf), (-b - root) / (2 * a_safe))
+        t_out = np.where(still, np.where(c <= 0, np.inf, -np.inf), (-b + root) / (2 * a_safe))
+        t_out = np.where(~still & (disc < 0), -np.inf, t_out)
+        t_in = np.maximum(t_in, 0.0)
+        occupied = (t_out >= 0.0) & (t_in <= cfg.conflict_horizon)
+        if not occupied.any():
+            return None
+        # when the car would be at each point (its front entering, its rear leaving)
+        v0 = float(state[3])
+        vmax = self.vehicle.max_speed
+        ds = s_q - s0
+        e_in = self._time_to(ds - half_len - cfg.stop_buffer, v0, vmax) - cfg.conflict_time_buffer
+        e_out = self._time_to(ds + half_len + cfg.stop_buffer, v0, 0.7 * vmax) + cfg.conflict_time_buffer
+        clash = occupied & (t_in <= e_out[:, None]) & (t_out >= e_in[:, None])
+        rows = np.flatnonzero(clash.any(axis=1))
+        if len(rows) == 0:
+            return None
+        # wait outside the clashing movers' whole swept stretch, not inside it (that would block
+        # them): walk back from the first clash while those movers will ever pass the point
+        j = int(rows[0])
+        swept = (t_out[:, clash[j]] >= 0.0).any(axis=1)
+        while j > 0 and swept[j - 1]:
+            j -= 1
+        s_stop = float(s_q[j]) - half_len - cfg.stop_buffer
+        braking = v0 * v0 / (2.0 * self.vehicle.max_accel)
+        if s_stop - s0 < braking + 0.05:
+            return None          # committed: cannot stop before the conflict any more
+        return s_stop
+
+    def _blockers_mask(self, state: np.ndarray, movers: MovingObstacles | None) -> np.ndarray | None:
+        """Cells covered by the movers near the car (inflated by half the car's width)."""
+        pos, _, rad = mover_discs(movers)
+        if len(pos) == 0:
+            return None
+        near = np.hypot(*(pos - state[:2]).T) - rad <= self.config.blocker_range
+        if not near.any():
+            return None
+        res = self.grid.resolution
+        ys, xs = np.mgrid[0:self.grid.height, 0:self.grid.width]
+        centres = np.stack([(xs + 0.5) * res, (ys + 0.5) * res], axis=-1)
+        mask = np.zeros(self.grid.shape, dtype=bool)
+        for p, r in zip(pos[near], rad[near], strict=True):
+            mask |= np.hypot(*(centres - p).transpose(2, 0, 1)) <= r + self._inflation + 0.5 * res
+        car = self.grid.world_to_cell(state[:2])
+        if self.grid.in_bounds(car):
+            mask[car[1], car[0]] = False
+        return mask
+
+    def _acceptable_detour(self, state: np.ndarray, path: np.ndarray) -> bool:
+        """A detour around movers is taken only if the car can drive into it as it is heading
+        (the path 1 m ahead within 60° of its heading), the post-processing left no corner of more
+        than 60° that the car cannot round (a right-angle turn in a one-cell passage leads into a
+        pocket it cannot leave without reversing), and it is at most 1.5× (+2 m) as long as what is
+        left of the current path."""
+        if self.last_sharp_turn > np.pi / 3:
+            return False
+        seg = np.hypot(*np.diff(path, axis=0).T)
+        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        remaining = float(self._s[-1]) - self.progress
+        if cum[-1] > 1.5 * remaining + 2.0:
+            return False
+        ahead = np.array([np.interp(min(1.0, cum[-1]), cum, path[:, 0]),
+                          np.interp(min(1.0, cum[-1]), cum, path[:, 1])]) - state[:2]
+        if np.hypot(*ahead) < 1e-6:
+            return True
+        turn = np.arctan2(ahead[1], ahead[0]) - state[2]
+        return abs((turn + np.pi) % (2 * np.pi) - np.pi) <= np.pi / 3
+
+    def _sweep_mask(self, state: np.ndarray, movers: MovingObstacles | None) -> np.ndarray | None:
+        """Cells within reach of the movers' constant-velocity sweeps over ``conflict_horizon`` s
+        (disc radius + half the car's width + ``conflict_lateral``), the car's own cell excepted."""
+        pos, vel, rad = mover_discs(movers)
+        if len(pos) == 0:
+            return None
+        cfg = self.config
+        res = self.grid.resolution
+        mask = np.zeros(self.grid.shape, dtype=bool)
+        reach = rad + 0.5 * self.vehicle.width + cfg.conflict_lateral
+        ends = pos + vel * cfg.conflict_horizon
+        for a, b, r in zip(pos, ends, reach, strict=True):
+            lo = np.floor((np.minimum(a, b) - r) / res).astype(int)
+            hi = np.floor((np.maximum(a, b) + r) / res).astype(int)
+            lo = np.maximum(lo, 0)
+            hi = np.minimum(hi, [self.grid.width - 1, self.grid.height - 1])
+            if np.any(hi < lo):
+                continue
+            ys, xs = np.mgrid[lo[1]:hi[1] + 1, lo[0]:hi[0] + 1]
+            cx, cy = (xs + 0.5) * res, (ys + 0.5) * res
+            d = b - a
+            l2 = float(d @ d)
+            u = (np.zeros_like(cx) if l2 == 0
+                 else np.clip(((cx - a[0]) * d[0] + (cy - a[1]) * d[1]) / l2, 0, 1))
+            near = np.hypot(cx - a[0] - u * d[0], cy - a[1] - u * d[1]) <= r
+            mask[ys[near], xs[near]] = True
+        car = self.grid.world_to_cell(state[:2])
+        if self.grid.in_bounds(car):
+            mask[car[1], car[0]] = False
+        return mask if mask.any() else None
+
+    def step(self, state: np.ndarray, movers: MovingObstacles | None = None) -> FusionStep:
+        """One control step: the command ``(v, δ)`` for the car in ``state`` among ``movers``."""
+        t0 = time.perf_counter()
+        cfg = self.config
+        state = np.asarray(state, dtype=np.float64).reshape(5)
+        if len(self.reference_path) == 0:
+            raise ValueError("BJADWAPlanner.step called before reset(state, goal)")
+        replanned = ""
+        if np.hypot(*(state[:2] - self.goal)) <= cfg.goal_tolerance:
+            return FusionStep((0.0, float(state[4])), None, self.goal.copy(), self.progress, 0.0,
+                              done=True, plan_ms=(time.perf_counter() - t0) * 1e3)
+        self.progress, deviation = self._project(state[:2])
+        if deviation > cfg.replan_deviation:
+            new = self.plan_reference(state[:2], self.goal)
+            if new is not None:
+                self.set_reference(new)
+                self.replans += 1
+                replanned = "deviation"
+                self.progress, deviation = self._project(state[:2])
+        if self.blocked_time >= cfg.blocked_timeout:
+            self.blocked_time = 0.0
+            mask = self._blockers_mask(state, movers)
+            if mask is not None:
+                new = self.plan_reference(state[:2], self.goal, extra_blocked=mask)
+                if new is not None:
+                    self.set_reference(new)
+                    self.replans += 1
+                    replanned = "blocked"
+                    self.progress, deviation = self._project(state[:2])
+        ahead = self.dwa.config.horizon * self.vehicle.max_speed + cfg.lookahead   # beyond every rollout
+        target = self.point_at(self.progress + ahead)
+        stop = self._conflict_stop(state, movers) if cfg.conflict_check else None
+        self._since_conflict_plan += self.dt
+        if stop is not None and self._since_conflict_plan >= cfg.conflict_replan_interval:
+            # the path ahead is contested: look for a way around the movers' predicted sweeps
+            self._since_conflict_plan = 0.0
+            mask = self._sweep_mask(state, movers)
+            new = None if mask is None else self.plan_reference(state[:2], self.goal, extra_blocked=mask)
+            if new is not None and self._acceptable_detour(state, new):
+                self.set_reference(new)
+                self.replans += 1
+                replanned = "conflict"
+                self.progress, deviation = self._project(state[:2])
+                stop = self._conflict_stop(state, movers)
+                target = self.point_at(self.progress + ahead)
+        local, s_local = self._local_path(self.progress - 0.5, self.progress + ahead + 1.0)
+        result = self.dwa.control(state, self.grid, target, local, movers, self.goal, cfg.goal_tolerance,
+                                  None if stop is None else stop - s_local)
+        self.stop_line = stop
+        stopped = abs(state[3]) < 0.05 and result.command[0] < 0.05
+        waiting = stop is not None and not result.braking
+        held = (result.braking or stopped) and not waiting
+        self.blocked_time = self.blocked_time + self.dt if held else 0.0
+        return FusionStep(result.command, result, target, self.progress, deviation, replanned,
+                          plan_ms=(time.perf_counter() - t0) * 1e3)
