@@ -39,7 +39,6 @@ from planners.search.astar import (
     H_ZERO,
     TIE_EPS,
     heuristic,
-    move_is_free,
     no_path_reason,
     trace_path,
 )
@@ -56,10 +55,11 @@ def _potential(hkind: int, x: int, y: int, sx: int, sy: int, tx: int, ty: int) -
 
 
 @njit(cache=True)
-def bidirectional_kernel(free, wp, off, mdx, mdy, cost, ptr, check, s, t, hkind,
+def bidirectional_kernel(free, wp, off, mdx, mdy, cost, s, t, hkind,
                          g_f, par_f, st_f, gen_f, keys_f, nodes_f,
                          g_b, par_b, st_b, gen_b, keys_b, nodes_b):
-    """Bidirectional A* between flat cells ``s`` and ``t`` on a ``MoveTable``.
+    """Bidirectional A* between flat cells ``s`` and ``t`` over unit moves (the 8-neighbourhood's
+    ``MoveTable``: offsets ``off``, components ``mdx``/``mdy``, costs ``cost``).
 
     Returns ``(mu, meet, expanded_f, expanded_b, generated)``; ``meet`` is -1 when there is no
     path. The forward tree (``par_f``) leads from ``meet`` back to ``s``, the backward tree
@@ -68,6 +68,7 @@ def bidirectional_kernel(free, wp, off, mdx, mdy, cost, ptr, check, s, t, hkind,
     sx, sy = s % wp, s // wp
     tx, ty = t % wp, t // wp
     m = off.shape[0]
+    rowoff = mdy * wp
     closed_f = gen_f + 1
     closed_b = gen_b + 1
     g_f[s] = 0.0
@@ -115,9 +116,10 @@ def bidirectional_kernel(free, wp, off, mdx, mdy, cost, ptr, check, s, t, hkind,
         uy = u // wp
         gu = g_a[u]
         for k in range(m):
-            if not move_is_free(free, u, ptr, check, k):
-                continue
             v = u + off[k]
+            # validity rule for unit moves: target and (diagonals) both orthogonal neighbours
+            if free[v] == 0 or free[u + mdx[k]] == 0 or free[u + rowoff[k]] == 0:
+                continue
             sv = st_a[v]
             if sv == closed_a:
                 continue
@@ -159,7 +161,7 @@ def bidirectional_astar(grid: GridMap, start: tuple[int, int], goal: tuple[int, 
         keys_f, nodes_f = fwd.heap(len(MOVES_8))
         keys_b, nodes_b = bwd.heap(len(MOVES_8))
         mu, meet, exp_f, exp_b, generated = bidirectional_kernel(
-            ws.free, ws.wp, mt.off, mt.dx, mt.dy, mt.cost, mt.ptr, mt.check, s, t,
+            ws.free, ws.wp, mt.off, mt.dx, mt.dy, mt.cost, s, t,
             BA_HEURISTICS[heuristic],
             fwd.g, fwd.parent, fwd.stamp, gen_f, keys_f, nodes_f,
             bwd.g, bwd.parent, bwd.stamp, gen_b, keys_b, nodes_b)
