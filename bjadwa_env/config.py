@@ -18,6 +18,7 @@ import typing
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
+from bjadwa_env.core.reference import SMOOTHING
 from planners.api import METHODS
 from planners.vehicle import VehicleParams
 
@@ -225,8 +226,9 @@ class EnvConfig(_Validated):
                       choices=tuple(METHODS))
     plan_inflation: float = _f(0.4, "plan on the grid inflated by this radius (m; ~ the car's circumscribing "
                                "radius)", lo=0.0)
-    smooth_path: bool = _f(True, "post-process the planned path (planners.smoothing: redundant nodes "
-                           "removed, cubic Bezier corners within the car's curvature limit)")
+    smooth_path: str = _f("full", "post-process the planned path: 'full' (planners.smoothing: redundant "
+                          "nodes removed, cubic Bezier corners within the car's curvature limit), "
+                          "'corners' (Bezier corners only) or 'none'", choices=SMOOTHING)
     goal_tolerance: float = _f(0.5, "success when the ego reference point is this close to the goal (m)",
                                lo=0.0, lo_open=True)
     vehicle: VehicleConfig = _sub(VehicleConfig, "the ego car")
@@ -239,9 +241,9 @@ class EnvConfig(_Validated):
 class OncomingConfig(EnvConfig):
     """Oncoming (paper Fig. 16): a two-lane road, parked obstacles in the ego's lane, oncoming cars."""
 
-    smooth_path: bool = _f(False, "post-process the planned path; off here: the A* path keeps to the ego's "
-                           "lane up to each parked obstacle, while line-of-sight shortcuts would cut "
-                           "diagonally across the oncoming lane")
+    smooth_path: str = _f("corners", "post-process the planned path; 'corners' here: the A* path keeps to "
+                          "the ego's lane up to each parked obstacle, where line-of-sight shortcuts "
+                          "('full') would cut diagonally across the oncoming lane", choices=SMOOTHING)
     resolution: float = _f(0.5, "metres per grid cell", lo=0.05, hi=5.0)
     road_length: float = _f(24.0, "road length (m)", lo=6.0, hi=500.0)
     lane_width: float = _f(1.5, "width of each of the two lanes (m)", lo=0.5, hi=10.0)

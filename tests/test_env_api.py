@@ -199,7 +199,7 @@ def test_classic_control_docstrings(cls):
 @pytest.mark.parametrize("env_id, config", [
     ("bjadwa/Mixed-v0", {"observation": {"lidar_beams": 0, "path_points": 0}}),
     ("bjadwa/Mixed-v0", {"observation": {"type": "dict", "movers": 0}, "movers": 0}),
-    ("bjadwa/Mixed-v0", {"vehicle": {"min_speed": -0.5}, "smooth_path": False, "map": "map5"}),
+    ("bjadwa/Mixed-v0", {"vehicle": {"min_speed": -0.5}, "smooth_path": "none", "map": "map5"}),
     ("bjadwa/Oncoming-v0", {"resolution": 0.25, "parked_obstacles": 4, "road_length": 40.0}),
     ("bjadwa/Oncoming-v0", {"parked_obstacles": 0, "max_oncoming": 8, "traffic": {"yield_to_ego": True}}),
     ("bjadwa/Crossing-v0", {"size": 12.0, "lane_width": 1.0, "dt": 0.05}),

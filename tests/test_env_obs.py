@@ -72,10 +72,10 @@ def test_lidar_sees_a_mover_placed_in_front():
 
 @pytest.mark.parametrize("planner", ["dijkstra", "bidirectional_astar"])
 def test_any_planner_gives_the_reference_path(planner):
-    env = gym.make("bjadwa/Mixed-v0", config={"planner": planner, "smooth_path": False})
+    env = gym.make("bjadwa/Mixed-v0", config={"planner": planner, "smooth_path": "none"})
     env.reset(seed=0)
     path = env.unwrapped.reference_path
-    ref = gym.make("bjadwa/Mixed-v0", config={"smooth_path": False})
+    ref = gym.make("bjadwa/Mixed-v0", config={"smooth_path": "none"})
     ref.reset(seed=0)
     length = np.sum(np.hypot(*np.diff(path, axis=0).T))
     assert length == pytest.approx(np.sum(np.hypot(*np.diff(ref.unwrapped.reference_path, axis=0).T)))
@@ -83,7 +83,7 @@ def test_any_planner_gives_the_reference_path(planner):
 
 @pytest.mark.parametrize("planner", sorted(METHODS))
 def test_every_registered_planner_gives_a_free_path(planner):
-    env = gym.make("bjadwa/Mixed-v0", config={"planner": planner, "smooth_path": False})
+    env = gym.make("bjadwa/Mixed-v0", config={"planner": planner, "smooth_path": "none"})
     env.reset(seed=0)
     u = env.unwrapped
     path = u.reference_path
@@ -95,7 +95,7 @@ def test_every_registered_planner_gives_a_free_path(planner):
 
 
 def test_smoothing_shortens_and_keeps_clear():
-    raw = gym.make("bjadwa/Mixed-v0", config={"smooth_path": False, "movers": 0})
+    raw = gym.make("bjadwa/Mixed-v0", config={"smooth_path": "none", "movers": 0})
     smooth = gym.make("bjadwa/Mixed-v0", config={"movers": 0})
     _, i_raw = raw.reset(seed=0)
     _, i_smooth = smooth.reset(seed=0)

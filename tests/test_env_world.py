@@ -284,8 +284,13 @@ def test_oncoming_path_swerves_into_the_oncoming_lane():
     u = env.unwrapped
     lane_y = u.traffic.lanes.p0[0, 1]
     centre_line = lane_y + 0.5 * u.config.lane_width
-    assert u.reference_path[:, 1].min() < centre_line < u.ego_state[1]
+    path = u.reference_path
+    assert path[:, 1].min() < centre_line < u.ego_state[1]
     assert np.all(u.movers.velocities[:, 0] < 0)   # oncoming: towards the ego
+    # it keeps to the ego's lane until it has to swerve ("corners" smoothing: no shortcuts)
+    first = np.flatnonzero(u.grid.blocked[-2])[0] * u.grid.resolution    # first parked obstacle
+    early = path[:, 0] < first - 2.0
+    assert early.sum() > 10 and np.allclose(path[early, 1], u.ego_state[1])
 
 
 @pytest.mark.parametrize("obs_type", ["flat", "dict"])

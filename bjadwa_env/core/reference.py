@@ -13,17 +13,25 @@ from numba import njit
 from planners.api import plan
 from planners.grid import GridMap
 
+SMOOTHING = ("full", "corners", "none")
+
 
 def plan_reference(grid: GridMap, start: tuple[int, int], goal: tuple[int, int], method: str,
                    inflation: float, max_curvature: float | None = None,
-                   smooth: bool = True) -> np.ndarray | None:
+                   smooth: str = "full") -> np.ndarray | None:
     """World path ``(N, 2)`` (metres) from cell ``start`` to cell ``goal``, or ``None`` if there is none.
 
     The search runs on the grid inflated by ``inflation`` metres when start and goal are free there
-    and it connects them, else on the raw grid (narrow passages stay usable). With ``smooth`` the
-    cell path is post-processed by ``planners.smoothing.smooth_path`` (key nodes, redundant nodes
-    removed keeping ``inflation`` metres of clearance, cubic Bézier corners within the car's
-    curvature limit ``max_curvature``) into a dense polyline from the start to the goal centre.
+    and it connects them, else on the raw grid (narrow passages stay usable). ``smooth``:
+
+    * ``"full"`` — ``planners.smoothing.smooth_path``: key nodes, redundant nodes removed (line of
+      sight keeping ``inflation`` metres of clearance), cubic Bézier corners (paper Eq. 14) within
+      the car's curvature limit ``max_curvature``;
+    * ``"corners"`` — only the Bézier corners, on the key nodes of the planner's path (the path
+      keeps its course, e.g. its lane, and only its kinks are rounded);
+    * ``"none"`` — the planner's cell centres.
+
+    The result is a dense polyline from the start to the goal centre (metres).
     """
     candidates = []
     if inflation > 0:
@@ -34,11 +42,15 @@ def plan_reference(grid: GridMap, start: tuple[int, int], goal: tuple[int, int],
     for g in candidates:
         result = plan(g, start, goal, method=method)
         if result.success:
-            if not smooth or len(result.path) < 3:
+            if smooth == "none" or len(result.path) < 3:
                 return result.world_path(grid.resolution)
-            from planners.smoothing import smooth_path
+            from planners.smoothing import key_nodes, smooth_corners, smooth_path
 
-            dense = smooth_path(grid, result.path, clearance=inflation, max_curvature=max_curvature).path
+            if smooth == "full":
+                dense = smooth_path(grid, result.path, clearance=inflation, max_curvature=max_curvature).path
+            else:
+                vertices = grid.cell_to_world(key_nodes(result.path))
+                dense = smooth_corners(grid, vertices, inflation, max_curvature)[0]
             return drop_repeats(dense)
     return None
 

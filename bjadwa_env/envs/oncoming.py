@@ -53,8 +53,9 @@ class OncomingEnv(BjadwaEnv):
 
     The ego stands still 1 m from the left end of its lane, heading +x; the goal is 1 m from the
     right end of the same lane. Parked obstacles (random lengths in ``parked_length``) are placed
-    at random at least 3 m from both ends and 2.5 m apart; the oncoming lane starts filled with
-    cars at random gaps and speeds. Everything is drawn from ``self.np_random``.
+    at random at least 5 m from the start end, 4 m from the far end and 2.5 m apart; the
+    oncoming lane starts filled with cars at random gaps and speeds. Everything is drawn from
+    ``self.np_random``.
 
     ## Episode End
 
@@ -96,11 +97,11 @@ class OncomingEnv(BjadwaEnv):
         ego_row = lane + 1 + lane // 2             # its centre row
         start = (_cells(1.0, res), ego_row)
         goal = (w - 1 - _cells(1.0, res), ego_row)
-        margin = _cells(3.0, res)
-        x = margin
+        x = _cells(5.0, res)            # room to approach (and wait) before the first obstacle
+        end_margin = _cells(4.0, res)
         for _ in range(cfg.parked_obstacles):
             length = _cells(rng.uniform(*cfg.parked_length), res)
-            room = (w - margin - length) - x
+            room = (w - end_margin - length) - x
             if room < 0:
                 break
             x0 = x + int(rng.integers(0, max(1, room // max(1, cfg.parked_obstacles)) + 1))
