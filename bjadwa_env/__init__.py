@@ -10,7 +10,7 @@ from gymnasium.envs.registration import register, registry
 
 #: id -> (entry point, registered TimeLimit in steps of dt = 0.1 s)
 ENV_IDS: dict[str, tuple[str, int]] = {
-    "bjadwa/Oncoming-v0": ("bjadwa_env.envs.oncoming:OncomingEnv", 800),
+    "bjadwa/Oncoming-v0": ("bjadwa_env.envs.oncoming:OncomingEnv", 1000),
     "bjadwa/Crossing-v0": ("bjadwa_env.envs.crossing:CrossingEnv", 600),
     "bjadwa/Mixed-v0": ("bjadwa_env.envs.mixed:MixedEnv", 1000),
     "bjadwa/GridMap-v0": ("bjadwa_env.envs.gridmap:GridMapEnv", 1000),

@@ -61,7 +61,7 @@ class OncomingEnv(BjadwaEnv):
 
     Terminated at the goal (``info["is_success"]``) or on a collision (``info["collision"]``:
     ``"static"`` / ``"moving"``, with ``info["collision_ego_moving"]``); truncated by the registered
-    ``TimeLimit`` of 800 steps (80 s).
+    ``TimeLimit`` of 1000 steps (100 s).
 
     ## Arguments
 
