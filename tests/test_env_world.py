@@ -332,3 +332,32 @@ def test_record_video_writes_a_file(tmp_path):
     env.close()
     videos = list(folder.glob("*.mp4"))
     assert videos and videos[0].stat().st_size > 1000
+
+
+def test_patrol_movers_stay_on_their_lines_and_off_obstacles():
+    from bjadwa_env.core.placement import point_clearance
+
+    env = gym.make("bjadwa/Mixed-v0", max_episode_steps=5000, config={"movers": 12})
+    env.reset(seed=3)
+    u = env.unwrapped
+    t, g = u.traffic, u.grid
+    lanes = t.lanes
+    stop = u.command_to_action(0.0, 0.0)
+    reversals = 0
+    last_dir = t.dirn.copy()
+    for _ in range(1500):
+        _, _, te, tr, _ = env.step(stop)
+        if te or tr:
+            break
+        s = np.einsum("ij,ij->i", t.pos - lanes.p0[t.lane], lanes.u[t.lane])
+        rel = t.pos - lanes.p0[t.lane]
+        off = np.abs(lanes.u[t.lane, 0] * rel[:, 1] - lanes.u[t.lane, 1] * rel[:, 0])
+        assert np.all(off < 1e-9)                                   # on its line
+        assert np.all((s > -0.1) & (s < lanes.length[t.lane] + 0.1))   # within its ends (+ one step)
+        for i in range(len(t)):
+            assert point_clearance(g.blocked, g.resolution, t.pos[i, 0], t.pos[i, 1], 1.0) >= t.ext[i, 0]
+        reversals += int(np.count_nonzero(t.dirn != last_dir))
+        last_dir = t.dirn.copy()
+        speeds = np.hypot(*t.vel.T)
+        assert np.all(speeds <= t.v_des + 1e-9)
+    assert reversals > 0

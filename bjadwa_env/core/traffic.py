@@ -14,7 +14,8 @@ Longitudinal control is the Intelligent Driver Model (Treiber, Hennecke & Helbin
 
 with the *leader* of a mover the nearest other mover ahead of it, heading the same way (cosine >
 0.7) and laterally overlapping its path, and — when ``yield_to_ego`` — the ego car if it is ahead
-in the mover's path. Braking is limited to ``idm_max_brake``. Movers of crossing paths do not see
+in the mover's path. Braking is limited to ``idm_max_brake``; the explicit Euler step is capped at
+the desired speed ``v0`` (it would otherwise overshoot it slightly). Movers of crossing paths do not see
 each other (pymunk kinematic bodies pass through each other), so the scripted traffic cannot
 deadlock.
 
@@ -221,7 +222,7 @@ def _update(p0, u, length, mode, lane, active, pos, vel, speed, v_des, dirn, ang
                     gap = g
                     v_lead = max(0.0, evx * hx + evy * hy)
         acc = _idm(speed[i], v_des[i], gap, speed[i] - v_lead, params)
-        new_speed[i] = max(0.0, speed[i] + acc * dt)
+        new_speed[i] = min(v_des[i], max(0.0, speed[i] + acc * dt))   # Euler step, capped at v0
     for i in range(m):
         if not active[i]:
             continue
