@@ -216,3 +216,28 @@ def test_edge_configs_run_inside_their_spaces(env_id, config):
         if te or tr:
             obs, _ = env.reset()
             assert space.contains(obs)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_reset_seed_reproduces_whatever_came_before(env_id):
+    """A fresh env and one that already ran episodes (its pymunk world reused) agree bit for bit."""
+    actions = np.random.default_rng(9).uniform(-1, 1, (150, 2)).astype(np.float32)
+
+    def run(env):
+        obs, _ = env.reset(seed=21)
+        out = [obs]
+        for a in actions:
+            obs, r, te, tr, _ = env.step(a)
+            out += [obs, np.array([r])]
+            if te or tr:
+                break
+        return np.concatenate(out)
+
+    fresh = gym.make(env_id)
+    used = gym.make(env_id)
+    used.reset(seed=3)
+    for a in actions[::-1]:
+        _, _, te, tr, _ = used.step(a)
+        if te or tr:
+            used.reset()
+    assert np.array_equal(run(fresh), run(used))
