@@ -241,3 +241,12 @@ def test_reset_seed_reproduces_whatever_came_before(env_id):
         if te or tr:
             used.reset()
     assert np.array_equal(run(fresh), run(used))
+
+
+def test_unreachable_goals_raise_a_clear_error(tmp_path):
+    # a wall splits the map: no random start/goal pair >= 7 m apart is connected
+    walled = tmp_path / "walled.map"
+    walled.write_text("type octile\nheight 5\nwidth 12\nmap\n" + ".....@......\n" * 5)
+    env = gym.make("bjadwa/GridMap-v0", config={"map": str(walled), "min_goal_distance": 7.0, "movers": 0})
+    with pytest.raises(ValueError, match="no reachable goal"):
+        env.reset(seed=0)

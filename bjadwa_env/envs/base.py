@@ -145,8 +145,9 @@ class BjadwaEnv(gym.Env):
             if path is not None and len(path) >= 2:
                 break
         else:
-            raise RuntimeError(f"{type(self).__name__}: no layout with a reachable goal in "
-                               f"{MAX_LAYOUT_ATTEMPTS} attempts; check the map and config")
+            raise ValueError(f"{type(self).__name__}: no reachable goal in {MAX_LAYOUT_ATTEMPTS} generated "
+                             f"layouts (last: start {layout.start}, goal {layout.goal} on map "
+                             f"{layout.grid.name!r}); check the map and the config")
         self._layout = layout
         self.traffic = layout.traffic
         self._spawn_gap = layout.spawn_gap
