@@ -206,7 +206,7 @@ def test_idm_follower_keeps_its_gap_and_pymunk_moves_the_bodies():
     gaps = []
     for _ in range(600):
         before = t.pos.copy()
-        t.update(ego, 0.4, 0.1)
+        t.update(ego, (0.35, 0.2), 0.1)
         vel = t.vel.copy()
         world.step(ego, t, 0.1)
         np.testing.assert_allclose(t.pos, before + vel * 0.1, atol=1e-12)   # pymunk integrated it

@@ -13,11 +13,11 @@ Longitudinal control is the Intelligent Driver Model (Treiber, Hennecke & Helbin
     a = a_max · [1 − (v / v0)^4 − (s* / gap)^2],   s* = s0 + max(0, v·T + v·Δv / (2·sqrt(a_max·b)))
 
 with the *leader* of a mover the nearest other mover ahead of it, heading the same way (cosine >
-0.7) and laterally overlapping its path, and — when ``yield_to_ego`` — the ego car if it is ahead
-in the mover's path. Braking is limited to ``idm_max_brake``; the explicit Euler step is capped at
-the desired speed ``v0`` (it would otherwise overshoot it slightly). Movers of crossing paths do not see
-each other (pymunk kinematic bodies pass through each other), so the scripted traffic cannot
-deadlock.
+0.7) and laterally overlapping its path, and — when ``yield_to_ego`` — the ego car if its
+rectangle (projected on the mover's heading and normal) is ahead in the mover's path. Braking
+is limited to ``idm_max_brake``; the explicit Euler step is capped at the desired speed ``v0``
+(it would otherwise overshoot it slightly). Movers of crossing paths do not see each other
+(pymunk kinematic bodies pass through each other), so the scripted traffic cannot deadlock.
 
 The positions are integrated by pymunk (``Space.step`` moves each kinematic body by its velocity);
 this module only decides the velocities, headings and spawns (one compiled call per step).
@@ -119,14 +119,15 @@ class Traffic:
         return np.where(self.kind == DISC, self.ext[:, 0], np.hypot(self.ext[:, 0], self.ext[:, 1]))
 
     # ------------------------------------------------------------------ one control step
-    def update(self, ego: np.ndarray, ego_radius: float, dt: float) -> None:
+    def update(self, ego: np.ndarray, ego_half: tuple[float, float], dt: float) -> None:
         """Decide every mover's velocity for the coming step (IDM), despawn/spawn and reverse.
 
-        ``ego`` is the ego state ``(x, y, φ, v, δ)`` at the start of the step.
+        ``ego`` is the ego state ``(x, y, φ, v, δ)`` at the start of the step and ``ego_half`` its
+        footprint's (half length, half width).
         """
         _update(self.lanes.p0, self.lanes.u, self.lanes.length, self.lanes.mode, self.lane, self.active,
                 self.pos, self.vel, self.speed, self.v_des, self.dirn, self.ang, self.kind, self.ext,
-                self.next_gap, self.next_speed, self.spawned, self.params, ego, ego_radius, dt)
+                self.next_gap, self.next_speed, self.spawned, self.params, ego, ego_half[0], ego_half[1], dt)
 
     def snapshot(self) -> MovingObstacles:
         """The active movers as ``planners.obstacles.MovingObstacles`` (fresh arrays)."""
@@ -152,7 +153,7 @@ def _idm(v: float, v0: float, gap: float, dv: float, p: np.ndarray) -> float:
 
 @njit(cache=True)
 def _update(p0, u, length, mode, lane, active, pos, vel, speed, v_des, dirn, ang, kind, ext,
-            next_gap, next_speed, spawned, params, ego, ego_radius, dt):
+            next_gap, next_speed, spawned, params, ego, ego_hl, ego_hw, dt):
     m = lane.shape[0]
     yield_to_ego = params[5] > 0.5
     ex, ey = ego[0], ego[1]
@@ -216,8 +217,13 @@ def _update(p0, u, length, mode, lane, active, pos, vel, speed, v_des, dirn, ang
             rx = ex - pos[i, 0]
             ry = ey - pos[i, 1]
             along = rx * hx + ry * hy
-            if along > 0.0 and abs(hx * ry - hy * rx) < hw_i + ego_radius:
-                g = along - hl_i - ego_radius
+            # the ego's rectangle projected on the mover's heading and on its normal
+            c = abs(np.cos(ego[2] - ang[i]))
+            sn = abs(np.sin(ego[2] - ang[i]))
+            e_lon = ego_hl * c + ego_hw * sn
+            e_lat = ego_hl * sn + ego_hw * c
+            if along > 0.0 and abs(hx * ry - hy * rx) < hw_i + e_lat:
+                g = along - hl_i - e_lon
                 if g < gap:
                     gap = g
                     v_lead = max(0.0, evx * hx + evy * hy)

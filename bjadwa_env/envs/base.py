@@ -185,7 +185,7 @@ class BjadwaEnv(gym.Env):
         v_cmd, d_cmd = self.action_type.to_command(action)
         state = self._state
         v0, d0 = state[3], state[4]
-        self.traffic.update(state, self.vehicle.radius, self.dt)
+        self.traffic.update(state, self._half, self.dt)
         if self.traffic.spawned.any():
             self._draw_spawns(self.traffic.spawned)
         substeps = self.config.physics_substeps

@@ -28,8 +28,8 @@ class OncomingEnv(BjadwaEnv):
     The ego has to wait for a gap — the stop-and-wait behaviour the paper reports — or pass safely: beside a
     parked obstacle the reference path runs 0.5 m from the oncoming cars' line, so their
     footprints pass 0.1 m apart (the circumscribing discs overlap). Oncoming cars do not brake for
-    the ego unless ``traffic.yield_to_ego`` is set (which can deadlock a planner that waits for
-    them while they wait for it).
+    the ego unless ``traffic.yield_to_ego`` is set (then they do when the ego's rectangle is in
+    their path ahead).
 
     ## Action Space
 
