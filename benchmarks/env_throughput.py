@@ -88,7 +88,7 @@ def profile(env_id: str = "bjadwa/Mixed-v0", n: int = 5000) -> dict[str, float]:
     rows = {
         "env.step (gym.make wrappers)": timed(lambda: env.step(stop)),
         "env.unwrapped.step": timed(lambda: u.step(stop)),
-        "traffic.update (IDM, numba)": timed(lambda: t.update(st, 0.4, 0.1)),
+        "traffic.update (IDM, numba)": timed(lambda: t.update(st, u._half, 0.1)),
         "step_state (bicycle model)": timed(lambda: step_state(st, 0.0, 0.0, u._limits, 0.1, st)),
         "world.step (pymunk batch set + step + get)": timed(lambda: u._world.step(st, t, 0.1)),
         "world.ego_contacts (pymunk shape query)": timed(u._world.ego_contacts),
