@@ -1,4 +1,5 @@
-"""Rendering with pygame: map, reference path, ego footprint, movers, lidar rays, debug rollouts.
+"""Rendering with pygame: map, reference path, driven trail, ego footprint, movers, lidar rays and
+debug rollouts.
 
 ``rgb_array`` draws onto an off-screen surface and returns ``uint8 (H, W, 3)``; ``human`` opens a
 window (``SDL_VIDEODRIVER=dummy`` makes it headless) and paces it at ``metadata["render_fps"]``.
@@ -20,6 +21,7 @@ TARGET_PIXELS = 600
 COLOURS = {
     "free": (245, 245, 240), "blocked": (60, 60, 70), "path": (40, 120, 220), "goal": (30, 170, 60),
     "ego": (220, 60, 50), "mover": (240, 160, 30), "lidar": (250, 200, 200), "rollout": (150, 100, 200),
+    "trail": (200, 90, 90),
 }
 
 
@@ -65,6 +67,8 @@ class Renderer:
         path = env._path
         if len(path) >= 2:
             pg.draw.lines(canvas, COLOURS["path"], False, self._px(path), 2)
+        if len(env._trail) >= 2:
+            pg.draw.lines(canvas, COLOURS["trail"], False, self._px(env._trail), 2)
         gx, gy = env.goal_array
         pg.draw.circle(canvas, COLOURS["goal"], self._px([gx, gy])[0],
                        max(3, int(env.config.goal_tolerance * self.scale)), 2)

@@ -172,6 +172,7 @@ class BjadwaEnv(gym.Env):
         self._tan = heading
         self._t = 0
         self._debug_rollouts = None
+        self._trail = [(self._state[0], self._state[1])] if self.render_mode is not None else []
         self._scan()
         c_static, c_moving = self._clearances()
         self._min_clearance = min(c_static, c_moving)
@@ -198,6 +199,8 @@ class BjadwaEnv(gym.Env):
             step_state(state, v_cmd, d_cmd, self._limits, self.dt, state)
             hit_static, hit_moving = self._world.advance(before, state, self.traffic, self.dt, substeps)
         self._t += 1
+        if self.render_mode is not None:
+            self._trail.append((state[0], state[1]))
         s, lat, tan = project(self._path, self._cum, state[0], state[1], self._s, PROJECTION_WINDOW)
         self._s, self._lat, self._tan = s, lat, tan
         gained = max(0.0, s - self._s_max)
