@@ -250,3 +250,18 @@ def test_unreachable_goals_raise_a_clear_error(tmp_path):
     env = gym.make("bjadwa/GridMap-v0", config={"map": str(walled), "min_goal_distance": 7.0, "movers": 0})
     with pytest.raises(ValueError, match="no reachable goal"):
         env.reset(seed=0)
+
+
+def test_gridmap_takes_any_grid():
+    from planners.grid import GridMap
+
+    blocked = np.zeros((16, 24), dtype=bool)
+    blocked[4:12, 10:13] = True
+    env = gym.make("bjadwa/GridMap-v0", grid=blocked, config={"resolution": 0.5, "movers": 3})
+    _, info = env.reset(seed=0)
+    u = env.unwrapped
+    assert u.grid.shape == (16, 24) and u.grid.resolution == 0.5 and info["n_movers"] == 3
+    art = GridMap.from_ascii("........\n..##....\n..##....\n........\n........", resolution=1.0)
+    gym.make("bjadwa/GridMap-v0", grid=art, config={"movers": 0, "min_goal_distance": 3.0}).reset(seed=1)
+    with pytest.raises(ValueError, match="'endpoints'"):
+        gym.make("bjadwa/GridMap-v0", grid=blocked, config={"endpoints": "builtin"})

@@ -9,6 +9,7 @@ from bjadwa_env.core.placement import patrol_lanes, random_endpoints
 from bjadwa_env.core.traffic import DISC, PATROL, Lanes, Traffic
 from bjadwa_env.envs.base import BjadwaEnv, Layout
 from bjadwa_env.maps import load_map
+from planners.grid import GridMap
 
 
 class GridMapEnv(BjadwaEnv):
@@ -62,7 +63,8 @@ class GridMapEnv(BjadwaEnv):
     ``gym.make("bjadwa/GridMap-v0", render_mode=None | "rgb_array" | "human", config={...})``
     with the keys of :class:`bjadwa_env.config.GridMapConfig` (e.g. ``{"map":
     "data/movingai/mapf/room-32-32-4.map", "movers": 20}``); unknown keys or out-of-range values
-    raise ``ValueError`` naming the key.
+    raise ``ValueError`` naming the key. ``grid=`` (a ``planners.GridMap`` or a boolean array,
+    ``True`` = blocked) drives on any other grid, e.g. ``GridMap.from_image("plan.png")``.
 
     ## Version History
 
@@ -71,9 +73,22 @@ class GridMapEnv(BjadwaEnv):
 
     config_class = GridMapConfig
 
+    def __init__(self, render_mode: str | None = None, config=None,
+                 grid: GridMap | np.ndarray | None = None):
+        """``grid`` replaces ``config["map"]`` when given: a ``planners.GridMap`` (with its own
+        resolution) or a boolean array (``True`` = blocked, cells of ``config["resolution"]``)."""
+        self._user_grid = grid
+        super().__init__(render_mode, config)
+
     def _map_diagonal(self) -> float:
         cfg = self.config
-        self._base_grid, self._marks = load_map(cfg.map, cfg.resolution)
+        if self._user_grid is not None:
+            g = self._user_grid
+            if not isinstance(g, GridMap):
+                g = GridMap.from_array(np.asarray(g), resolution=cfg.resolution, name="user-grid")
+            self._base_grid, self._marks = g, None
+        else:
+            self._base_grid, self._marks = load_map(cfg.map, cfg.resolution)
         if cfg.endpoints == "builtin" and self._marks is None:
             raise ValueError(f"config key 'endpoints': 'builtin' needs a built-in map with S/G marks, "
                              f"{cfg.map!r} has none; use 'random'")
