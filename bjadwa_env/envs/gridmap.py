@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from bjadwa_env.config import GridMapConfig
@@ -73,7 +75,7 @@ class GridMapEnv(BjadwaEnv):
 
     config_class = GridMapConfig
 
-    def __init__(self, render_mode: str | None = None, config=None,
+    def __init__(self, render_mode: str | None = None, config: dict[str, Any] | GridMapConfig | None = None,
                  grid: GridMap | np.ndarray | None = None):
         """``grid`` replaces ``config["map"]`` when given: a ``planners.GridMap`` (with its own
         resolution) or a boolean array (``True`` = blocked, cells of ``config["resolution"]``)."""
