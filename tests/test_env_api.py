@@ -265,3 +265,13 @@ def test_gridmap_takes_any_grid():
     gym.make("bjadwa/GridMap-v0", grid=art, config={"movers": 0, "min_goal_distance": 3.0}).reset(seed=1)
     with pytest.raises(ValueError, match="'endpoints'"):
         gym.make("bjadwa/GridMap-v0", grid=blocked, config={"endpoints": "builtin"})
+
+
+@pytest.mark.parametrize("cls", [OncomingEnv, CrossingEnv, MixedEnv, GridMapEnv])
+def test_default_config_round_trips(cls):
+    cfg = cls.default_config()
+    cfg["observation"]["lidar_beams"] = 12
+    env = cls(config=cfg)
+    assert env.config.observation.lidar_beams == 12
+    assert env.observation_space.shape == (6 + 2 * 5 + 12,)
+    assert cls(config=cls.default_config()).config == cls.config_class()

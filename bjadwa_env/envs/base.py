@@ -9,6 +9,7 @@ with), the movers' driver model, lidar, reward, termination and rendering.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -80,6 +81,12 @@ class BjadwaEnv(gym.Env):
         self._debug_rollouts: np.ndarray | None = None
         self._state = np.zeros(5)
         self._path_cache: dict[tuple, tuple[GridMap, np.ndarray | None]] = {}
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        """The scenario's defaults as a nested dict (highway-env style); edit and pass it as
+        ``config=``."""
+        return dataclasses.asdict(cls.config_class())
 
     # ------------------------------------------------------------------ scenario hooks
     def _map_diagonal(self) -> float:
