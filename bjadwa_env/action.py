@@ -1,4 +1,5 @@
-"""Action types. The default (and the DWA's output) is a continuous ``(speed, steering)`` command.
+"""Action types (``config["action"]["type"]``). The default (and the DWA's output) is a continuous
+``(speed, steering)`` command.
 
 ``ContinuousAction``: ``Box(-1, 1, (2,), float32)``; ``a = (a_v, a_δ)`` maps linearly onto the
 commanded speed and steering angle
@@ -49,4 +50,38 @@ class ContinuousAction:
         return np.clip(np.array([a_v, a_d], dtype=np.float32), -1.0, 1.0)
 
 
-ACTION_TYPES = {"continuous": ContinuousAction}
+class DiscreteAction:
+    """``Discrete(speeds · steers)``: action ``k`` commands speed ``k // steers`` of an even grid on
+    ``[min_speed, max_speed]`` and steering ``k % steers`` of an even grid on
+    ``[-max_steer, max_steer]`` (for value-based agents such as DQN). :meth:`to_action` picks the
+    nearest grid command."""
+
+    def __init__(self, vehicle: VehicleConfig, speeds: int, steers: int):
+        self.speeds = np.linspace(vehicle.min_speed, vehicle.max_speed, speeds)
+        self.steers = np.linspace(-vehicle.max_steer, vehicle.max_steer, steers)
+        self.space = spaces.Discrete(speeds * steers)
+
+    def to_command(self, action: int | np.integer | np.ndarray) -> tuple[float, float]:
+        """``(v_cmd, δ_cmd)`` of grid action ``action`` (an integer in ``[0, n)``, else ``ValueError``)."""
+        a = np.asarray(action)
+        k = int(a.reshape(())) if a.size == 1 and np.issubdtype(a.dtype, np.integer) else -1
+        if not 0 <= k < self.space.n:
+            raise ValueError(f"action must be an integer in [0, {self.space.n}), got {action!r}")
+        n = len(self.steers)
+        return float(self.speeds[k // n]), float(self.steers[k % n])
+
+    def to_action(self, v: float, delta: float) -> np.int64:
+        """The grid action nearest to the command ``(v, δ)``."""
+        i = int(np.argmin(np.abs(self.speeds - float(v))))
+        j = int(np.argmin(np.abs(self.steers - float(delta))))
+        return np.int64(i * len(self.steers) + j)
+
+
+ACTION_TYPES = {"continuous": ContinuousAction, "discrete": DiscreteAction}
+
+
+def action_type(cfg, vehicle: VehicleConfig) -> ContinuousAction | DiscreteAction:
+    """The action type named by the ``action`` config."""
+    if cfg.type == "discrete":
+        return DiscreteAction(vehicle, cfg.speeds, cfg.steers)
+    return ContinuousAction(vehicle)

@@ -191,6 +191,17 @@ class ObservationConfig(_Validated):
 
 
 @dataclass(frozen=True)
+class ActionConfig(_Validated):
+    """How actions map onto the (speed, steering) command (see ``bjadwa_env.action``)."""
+
+    type: str = _f("continuous", "'continuous' (Box(-1, 1, (2,)), the default and the DWA's space) or "
+                   "'discrete' (a speeds x steers grid of commands)", choices=("continuous", "discrete"))
+    speeds: int = _f(3, "'discrete': commanded speeds, evenly from min_speed to max_speed", lo=2, hi=64)
+    steers: int = _f(5, "'discrete': steering angles, evenly from -max_steer to max_steer (odd: 0 included)",
+                     lo=2, hi=64)
+
+
+@dataclass(frozen=True)
 class RewardConfig(_Validated):
     """Reward weights; each term is reported in ``info["reward_terms"]``."""
 
@@ -233,6 +244,7 @@ class EnvConfig(_Validated):
                                lo=0.0, lo_open=True)
     vehicle: VehicleConfig = _sub(VehicleConfig, "the ego car")
     observation: ObservationConfig = _sub(ObservationConfig, "the observation")
+    action: ActionConfig = _sub(ActionConfig, "the action space")
     reward: RewardConfig = _sub(RewardConfig, "the reward weights")
     traffic: TrafficConfig = _sub(TrafficConfig, "the movers' driver model")
 

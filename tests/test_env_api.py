@@ -275,3 +275,27 @@ def test_default_config_round_trips(cls):
     assert env.config.observation.lidar_beams == 12
     assert env.observation_space.shape == (6 + 2 * 5 + 12,)
     assert cls(config=cls.default_config()).config == cls.config_class()
+
+
+def test_discrete_action_type():
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make("bjadwa/Crossing-v0", config={"action": {"type": "discrete", "speeds": 3, "steers": 5}})
+    u = env.unwrapped
+    assert env.action_space == gym.spaces.Discrete(15)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(u)
+        sb3_check_env(u)
+    assert u.action_to_command(0) == pytest.approx((0.0, -u.vehicle.max_steer))
+    assert u.action_to_command(14) == pytest.approx((u.vehicle.max_speed, u.vehicle.max_steer))
+    assert u.action_to_command(7) == pytest.approx((0.5 * u.vehicle.max_speed, 0.0))
+    assert u.command_to_action(0.52, 0.01) == 7
+    for bad in (15, -1, 2.5, np.array([1, 2])):
+        with pytest.raises(ValueError, match="action"):
+            u.action_to_command(bad)
+    env.reset(seed=0)
+    for k in range(50):
+        obs, *_ = env.step(k % 15)
+        assert env.observation_space.contains(obs)

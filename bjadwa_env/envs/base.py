@@ -16,7 +16,7 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
-from bjadwa_env.action import ContinuousAction
+from bjadwa_env.action import action_type
 from bjadwa_env.config import EnvConfig, from_dict
 from bjadwa_env.core.geometry import ego_clearance, lidar_scan
 from bjadwa_env.core.physics import World
@@ -70,7 +70,7 @@ class BjadwaEnv(gym.Env):
         # frames are one control period apart (RecordVideo and human mode play them in real time)
         self.metadata = {**type(self).metadata, "render_fps": max(1, round(1.0 / self.dt))}
         self._limits = self.vehicle.as_array()
-        self.action_type = ContinuousAction(cfg.vehicle)
+        self.action_type = action_type(cfg.action, cfg.vehicle)
         self.action_space = self.action_type.space
         self.observation_type = observation_type(cfg.observation, cfg.vehicle, self._map_diagonal())
         self.observation_space = self.observation_type.space
