@@ -99,6 +99,8 @@ class Renderer:
                          st[1] + 0.5 * env.vehicle.length * np.sin(st[2])])[0]
         pg.draw.line(canvas, (255, 255, 255), self._px(st[:2])[0], nose, 2)
         if self.mode == "human":
+            pg.display.set_caption(f"{type(env).__name__}  t = {env._t * env.dt:5.1f} s  "
+                                   f"v = {st[3]:4.2f} m/s  steer = {st[4]:+5.2f} rad")
             self.window.blit(canvas, (0, 0))
             pg.event.pump()
             pg.display.update()
