@@ -403,18 +403,20 @@ def test_unreachable_meeting_node_still_meets_where_s_and_g_connect():
         assert (20, 10) not in {tuple(c) for c in r.path.tolist()}
 
 
-def test_open_list_overflow_grows_and_reruns_identically():
-    from planners.search.bja_star import _workspace
-
+def test_buffers_shared_with_other_planners_give_identical_results():
+    """BJA* runs on the grid's shared workspace (the buffers A* and BA* use too): queries of other
+    planners in between must not change a single node of its searches."""
     blocked = random_grid(np.random.default_rng(5), 40, 40, 0.2)
     grid = GridMap.from_array(blocked)
-    s, g = two_free_cells(np.random.default_rng(6), blocked)
-    ref = bja_star(grid, s, g, mode="exact")
-    _workspace(40 * 40).grow_heaps(16)                  # force several overflows
-    again = bja_star(grid, s, g, mode="exact")
-    assert again.success == ref.success
-    assert np.array_equal(again.path, ref.path) and again.expanded == ref.expanded
-    assert len(_workspace(40 * 40).heap_f[0]) > 16
+    rng = np.random.default_rng(6)
+    pairs = [two_free_cells(rng, blocked) for _ in range(6)]
+    ref = [(bja_star(grid, s, g, mode=m), m) for s, g in pairs for m in ("fast", "exact")]
+    for (r, m), (s, g) in zip(ref, [p for p in pairs for _ in range(2)], strict=True):
+        plan(grid, g, s, method="astar")
+        plan(grid, g, s, method="bidirectional_astar")
+        again = bja_star(grid, s, g, mode=m)
+        assert again.success == r.success and again.expanded == r.expanded
+        assert np.array_equal(again.path, r.path)
 
 
 @pytest.mark.parametrize("options", [{"weight": 2.0}, {"alternation": "cardinality"},

@@ -44,9 +44,11 @@ from planners.geometry import supercover
 from planners.grid import GridMap
 from planners.result import PlanResult
 from planners.search._heap import heap4_pop, heap4_push
+from planners.search.astar import trace_path
 from planners.search.jump_points import JumpPointSelection, select_jump_points
 from planners.search.meeting_node import MeetingNode, find_meeting_node
 from planners.search.neighbourhoods import MOVES_8, MOVES_24, move_costs
+from planners.search.workspace import PAD, Workspace, workspace
 
 # ----------------------------------------------------------------------------- options
 #: Penalty factor β of Eq. 5 (chosen by measurement, see README "BJA*").
@@ -90,7 +92,6 @@ def _move_cells(moves: np.ndarray) -> list[np.ndarray]:
 
 _MOVE_CELLS_24 = _move_cells(MOVES_24)
 _COSTS_24 = move_costs(MOVES_24)                  # Euclidean length of each move
-_MASK_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def move_masks(blocked: np.ndarray, neighbourhood: int = 24) -> np.ndarray:
@@ -119,14 +120,6 @@ def move_masks(blocked: np.ndarray, neighbourhood: int = 24) -> np.ndarray:
             ok &= shifted(int(ox), int(oy))
         mask |= ok.astype(np.uint32) << np.uint32(k)
     return mask.ravel()
-
-
-def _masks_for(grid: GridMap, neighbourhood: int) -> np.ndarray:
-    """:func:`move_masks`, cached per grid object (grids are read-only once built)."""
-    per_grid = _MASK_CACHE.setdefault(grid, {})
-    if neighbourhood not in per_grid:
-        per_grid[neighbourhood] = move_masks(grid.blocked, neighbourhood)
-    return per_grid[neighbourhood]
 
 
 # ----------------------------------------------------------------------------- §2.1.4 Eq. 1–7
@@ -205,54 +198,47 @@ def _piecewise_h(x: float, y: float, wp: np.ndarray, prog: np.ndarray, rem: np.n
 
 
 # ----------------------------------------------------------------------------- the search
-_EMPTY_PATH = np.empty((0, 2), np.int64)
 #: ties toward larger G folded into the open-list key, ``F - TIE_EPS·G`` (as in ``astar``): the
 #: exact mode's cost is then optimal to a relative 2^-30.
 TIE_EPS = 2.0**-30
 
 
 @njit(cache=True)
-def _chain_length(parent: np.ndarray, v: int, root: int) -> int:
-    count = 1
-    while v != root:
-        v = parent[v]
-        count += 1
-    return count
-
-
-@njit(cache=True)
-def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarray, nmoves: int,
-            s: int, goal: int, bidirectional: bool, exact: bool, kind: int,
+def _search(fmask: np.ndarray, bmask: np.ndarray, wp: int, offs: np.ndarray, costs: np.ndarray,
+            nmoves: int, s: int, goal: int, bidirectional: bool, exact: bool, kind: int,
             wpf: np.ndarray, progf: np.ndarray, remf: np.ndarray,
             wpb: np.ndarray, progb: np.ndarray, remb: np.ndarray,
             iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray,
             weight: float, beta: float, dspan: float, alternation: int,
-            g_f: np.ndarray, g_b: np.ndarray, par_f: np.ndarray, par_b: np.ndarray,
-            mark_f: np.ndarray, mark_b: np.ndarray, base: int,
-            kf: np.ndarray, nf: np.ndarray, kb: np.ndarray, nb: np.ndarray):
-    """Forward (from S) and, if ``bidirectional``, backward (from G) best-first search.
+            g_f: np.ndarray, par_f: np.ndarray, st_f: np.ndarray, gen_f: int, kf: np.ndarray, nf: np.ndarray,
+            g_b: np.ndarray, par_b: np.ndarray, st_b: np.ndarray, gen_b: int, kb: np.ndarray, nb: np.ndarray):
+    """Forward (from S) and, if ``bidirectional``, backward (from G) best-first search on the padded
+    flat grid of a :class:`~planners.search.workspace.Workspace` (row stride ``wp``; coordinates
+    of way-points and intervals are padded ones too).
 
-    ``mark[n] < base``: unseen on that side; ``== base``: open; ``== base + 1``: closed. Buffers are
-    reused across queries (``base`` grows by 2 per query), so nothing of size h·w is cleared.
-    Returns ``(path, cost, expanded, generated, meet_u, meet_v, overflow)``; ``overflow`` means an
-    open list ran out of room (the caller grows it and runs the query again; growing inside the
-    loop would make numba reload the arrays at every access and cost a factor of ~3).
+    ``fmask[u]`` bit k: the move k from u is legal; ``bmask[u]`` bit k: the move k *into* u (from
+    ``u - offs[k]``) is legal — so the backward side relaxes predecessors with one bit test as well,
+    and no move ever leaves the map. Buffers follow the workspace's generation stamps (``st ==
+    gen`` open, ``gen + 1`` closed); heaps hold ``nmoves × cells + 1`` entries (never overflow).
+    Returns ``(cost, expanded, generated, meet_u, meet_v)``: the joining link runs from ``meet_u``
+    (forward tree) to ``meet_v`` (backward tree); ``meet_u < 0`` when no path exists.
     """
-    sx = float(s % w)
-    sy = float(s // w)
-    lx = float(goal % w) - sx
-    ly = float(goal // w) - sy
+    sx = float(s % wp)
+    sy = float(s // wp)
+    lx = float(goal % wp) - sx
+    ly = float(goal // wp) - sy
     l2 = lx * lx + ly * ly
     inv_l2 = 1.0 / l2 if l2 > 0.0 else 0.0
-    opened = base
-    closed = base + 1
-    offs = moves[:, 1] * w + moves[:, 0]        # flat index offset of each move
+    open_f = gen_f
+    closed_f = gen_f + 1
+    open_b = gen_b
+    closed_b = gen_b + 1
     balanced = exact and bidirectional
     cap_exp = np.exp(dspan) - 1.0               # exp(d_cap - ε) - 1, the penalty's ceiling / β
     # roots: S on the forward side, G on the backward side (each closed at its first expansion)
     g_f[s] = 0.0
-    par_f[s] = s
-    mark_f[s] = opened
+    par_f[s] = -1
+    st_f[s] = open_f
     hs = _piecewise_h(sx, sy, wpf, progf, remf, False, iv, ivt, iveps, sx, sy, lx, ly, inv_l2,
                       kind, weight, beta, dspan, cap_exp, balanced)
     size_f = heap4_push(kf, nf, 0, hs, s)
@@ -260,9 +246,9 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
     generated = 1
     if bidirectional:
         g_b[goal] = 0.0
-        par_b[goal] = goal
-        mark_b[goal] = opened
-        hg = _piecewise_h(float(goal % w), float(goal // w), wpb, progb, remb, True,
+        par_b[goal] = -1
+        st_b[goal] = open_b
+        hg = _piecewise_h(float(goal % wp), float(goal // wp), wpb, progb, remb, True,
                           iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan, cap_exp,
                           balanced)
         size_b = heap4_push(kb, nb, 0, hg, goal)
@@ -286,177 +272,123 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
                 break
             top_f = kf[0]
             u, size_f = heap4_pop(kf, nf, size_f)
-            if mark_f[u] == closed:
+            if st_f[u] == closed_f:
                 continue
+            st_f[u] = closed_f
+            # this side's buffers ("me") and the other side's ("ot")
+            mask, sign = fmask, 1
+            g_me, par_me, st_me, open_me, closed_me = g_f, par_f, st_f, open_f, closed_f
+            g_ot, st_ot, open_ot, closed_ot = g_b, st_b, open_b, closed_b
+            keys, nodes, size = kf, nf, size_f
+            wpt, prog, rem = wpf, progf, remf
         else:
             if size_b == 0:
                 break
             top_b = kb[0]
             u, size_b = heap4_pop(kb, nb, size_b)
-            if mark_b[u] == closed:
+            if st_b[u] == closed_b:
                 continue
+            st_b[u] = closed_b
+            mask, sign = bmask, -1
+            g_me, par_me, st_me, open_me, closed_me = g_b, par_b, st_b, open_b, closed_b
+            g_ot, st_ot, open_ot, closed_ot = g_f, st_f, open_f, closed_f
+            keys, nodes, size = kb, nb, size_b
+            wpt, prog, rem = wpb, progb, remb
         if bidirectional:
             side = 1 - side
         if balanced and best <= top_f + top_b:
             break          # the bidirectional bound: no cheaper connection can exist
         expanded += 1
-        ux = u % w
-        uy = u // w
+        if not bidirectional:
+            if u == goal:
+                best = g_f[u]
+                meet_u = u
+                meet_v = u
+                break
+        elif st_ot[u] == closed_ot and not exact:
+            best = g_f[u] + g_b[u]         # popped a node the other side has closed: they meet
+            meet_u = u
+            meet_v = u
+            break
+        gu = g_me[u]
+        met = False
+        bits = mask[u]
+        for k in range(nmoves):
+            if not (bits >> k) & 1:
+                continue
+            v = u + sign * offs[k]
+            ng = gu + costs[k]
+            sv = st_ot[v]
+            if bidirectional and sv >= open_ot:
+                if not exact and sv == closed_ot:
+                    # fast mode: the first meeting; keep the best link of this expansion
+                    if ng + g_ot[v] < best:
+                        best = ng + g_ot[v]
+                        meet_u, meet_v = (u, v) if forward else (v, u)
+                    met = True
+                    continue
+            sm = st_me[v]
+            if sm == closed_me:
+                continue
+            if sm != open_me or ng < g_me[v]:
+                g_me[v] = ng
+                par_me[v] = u
+                st_me[v] = open_me
+                if exact and bidirectional and sv >= open_ot and ng + g_ot[v] < best:
+                    best = ng + g_ot[v]                  # a connection through v (exact mode's μ)
+                    meet_u = v
+                    meet_v = v
+                hv = _piecewise_h(float(v % wp), float(v // wp), wpt, prog, rem, not forward,
+                                  iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan,
+                                  cap_exp, balanced)
+                size = heap4_push(keys, nodes, size, ng + hv - TIE_EPS * ng, v)
+                generated += 1
         if forward:
-            mark_f[u] = closed
-            if not bidirectional:
-                if u == goal:
-                    best = g_f[u]
-                    meet_u = u
-                    meet_v = u
-                    break
-            elif mark_b[u] == closed and not exact:
-                best = g_f[u] + g_b[u]
-                meet_u = u
-                meet_v = u
-                break
-            gu = g_f[u]
-            met = False
-            bits = mask[u]
-            for k in range(nmoves):
-                if not (bits >> k) & 1:
-                    continue
-                v = u + offs[k]
-                ng = gu + costs[k]
-                if bidirectional and mark_b[v] >= opened:
-                    if not exact and mark_b[v] == closed:
-                        # fast mode: the first meeting; keep the best link of this expansion
-                        if ng + g_b[v] < best:
-                            best = ng + g_b[v]
-                            meet_u = u
-                            meet_v = v
-                        met = True
-                        continue
-                if mark_f[v] == closed:
-                    continue
-                if mark_f[v] < opened or ng < g_f[v]:
-                    g_f[v] = ng
-                    par_f[v] = u
-                    mark_f[v] = opened
-                    if exact and bidirectional and mark_b[v] >= opened and ng + g_b[v] < best:
-                        best = ng + g_b[v]
-                        meet_u = v
-                        meet_v = v
-                    hv = _piecewise_h(float(v % w), float(v // w), wpf, progf, remf, False,
-                                      iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan,
-                                      cap_exp, balanced)
-                    if size_f >= kf.shape[0]:
-                        return _EMPTY_PATH, np.inf, expanded, generated, -1, -1, True   # heap full
-                    size_f = heap4_push(kf, nf, size_f, ng + hv - TIE_EPS * ng, v)
-                    generated += 1
-            if met:
-                break
+            size_f = size
         else:
-            mark_b[u] = closed
-            if mark_f[u] == closed and not exact:
-                best = g_f[u] + g_b[u]
-                meet_u = u
-                meet_v = u
-                break
-            gu = g_b[u]
-            met = False
-            for k in range(nmoves):
-                # predecessor v with the move v -> u legal (the graph is directed: the open-area
-                # rule is a property of the move's source)
-                vx = ux - moves[k, 0]
-                vy = uy - moves[k, 1]
-                if vx < 0 or vy < 0 or vx >= w or vy >= h:
-                    continue
-                v = vy * w + vx
-                if not (mask[v] >> k) & 1:
-                    continue
-                ng = gu + costs[k]
-                if mark_f[v] >= opened:
-                    if not exact and mark_f[v] == closed:
-                        if g_f[v] + ng < best:
-                            best = g_f[v] + ng
-                            meet_u = v
-                            meet_v = u
-                        met = True
-                        continue
-                if mark_b[v] == closed:
-                    continue
-                if mark_b[v] < opened or ng < g_b[v]:
-                    g_b[v] = ng
-                    par_b[v] = u
-                    mark_b[v] = opened
-                    if exact and mark_f[v] >= opened and g_f[v] + ng < best:
-                        best = g_f[v] + ng
-                        meet_u = v
-                        meet_v = v
-                    hv = _piecewise_h(float(vx), float(vy), wpb, progb, remb, True,
-                                      iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan,
-                                      cap_exp, balanced)
-                    if size_b >= kb.shape[0]:
-                        return _EMPTY_PATH, np.inf, expanded, generated, -1, -1, True
-                    size_b = heap4_push(kb, nb, size_b, ng + hv - TIE_EPS * ng, v)
-                    generated += 1
-            if met:
-                break
-    if meet_u < 0:
-        return _EMPTY_PATH, np.inf, expanded, generated, -1, -1, False
-    # path: S ... meet_u (forward parents), then meet_v ... G (backward parents)
-    nf_len = _chain_length(par_f, meet_u, s)
-    nb_len = 0
-    if bidirectional:
-        nb_len = _chain_length(par_b, meet_v, goal)
-        if meet_u == meet_v:
-            nb_len -= 1
-    path = np.empty((nf_len + nb_len, 2), np.int64)
-    v = meet_u
-    for i in range(nf_len - 1, -1, -1):
-        path[i, 0] = v % w
-        path[i, 1] = v // w
-        v = par_f[v]
-    if bidirectional:
-        v = meet_v if meet_u != meet_v else par_b[meet_v]
-        for i in range(nf_len, nf_len + nb_len):
-            path[i, 0] = v % w
-            path[i, 1] = v // w
-            v = par_b[v]
-    return path, best, expanded, generated, meet_u, meet_v, False
+            size_b = size
+        if met:
+            break
+    return best, expanded, generated, meet_u, meet_v
 
 
-# ----------------------------------------------------------------------------- workspace
-class _Workspace:
-    """Search buffers reused across queries on grids of the same size (stamped, never cleared).
-    Module-global, so one process must not run two BJA* queries at once from different threads."""
-
-    def __init__(self, n: int) -> None:
-        self.g_f = np.empty(n, np.float64)
-        self.g_b = np.empty(n, np.float64)
-        self.par_f = np.empty(n, np.int64)
-        self.par_b = np.empty(n, np.int64)
-        self.mark_f = np.zeros(n, np.int64)
-        self.mark_b = np.zeros(n, np.int64)
-        self.base = 2
-        self.heap_f = self.heap_b = ()
-        self.grow_heaps(2 * n + 64)
-
-    def grow_heaps(self, cap: int) -> None:
-        """(Re)allocate both open lists with room for ``cap`` entries each."""
-        self.heap_f = (np.empty(cap, np.float64), np.empty(cap, np.int32))
-        self.heap_b = (np.empty(cap, np.float64), np.empty(cap, np.int32))
-
-    def next_base(self) -> int:
-        self.base += 2
-        return self.base
+def _join(ws: Workspace, par_f: np.ndarray, par_b: np.ndarray, meet_u: int, meet_v: int,
+          bidirectional: bool) -> np.ndarray:
+    """The path S … meet_u (forward parents), then meet_v … G (backward parents), as cells."""
+    head = trace_path(par_f, meet_u, ws.wp, PAD)
+    if not bidirectional:
+        return head
+    tail = trace_path(par_b, meet_v, ws.wp, PAD)[::-1]        # meet_v first, G last
+    if meet_u == meet_v:
+        tail = tail[1:]
+    return np.concatenate([head, tail])
 
 
-_WORKSPACES: dict[int, _Workspace] = {}
+# ----------------------------------------------------------------------------- per-grid tables
+_TABLES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def _workspace(n: int) -> _Workspace:
-    if n not in _WORKSPACES:
-        if len(_WORKSPACES) >= 4:
-            _WORKSPACES.pop(next(iter(_WORKSPACES)))
-        _WORKSPACES[n] = _Workspace(n)
-    return _WORKSPACES[n]
+def _padded_masks(grid: GridMap, ws: Workspace, neighbourhood: int) -> tuple[np.ndarray, np.ndarray]:
+    """Forward and backward legality masks on the workspace's padded flat grid, cached per grid:
+    forward bit k of u = :func:`move_masks` (move k from u legal), backward bit k of u = move k into
+    u legal (forward bit k of ``u - offs[k]``). Padding cells have no legal move."""
+    per_grid = _TABLES.setdefault(grid, {})
+    if neighbourhood not in per_grid:
+        h, w = grid.height, grid.width
+        fwd = np.zeros((ws.hp, ws.wp), np.uint32)
+        fwd[PAD:PAD + h, PAD:PAD + w] = move_masks(grid.blocked, neighbourhood).reshape(h, w)
+        bwd = np.zeros_like(fwd)
+        inner = (slice(PAD, PAD + h), slice(PAD, PAD + w))
+        for k, (dx, dy) in enumerate(MOVES_24.tolist()[:neighbourhood]):
+            src = fwd[PAD - dy:PAD - dy + h, PAD - dx:PAD - dx + w]
+            bwd[inner] |= src & np.uint32(1 << k)
+        per_grid[neighbourhood] = (fwd.ravel(), bwd.ravel())
+    return per_grid[neighbourhood]
+
+
+def _offsets(ws: Workspace) -> np.ndarray:
+    """Flat padded offset of each of the 24 moves."""
+    return (MOVES_24[:, 1] * ws.wp + MOVES_24[:, 0]).astype(np.int64)
 
 
 # ----------------------------------------------------------------------------- way-points
@@ -636,26 +568,27 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
                          "heuristic_forward": wpf.astype(np.int64)}
     if bidirectional:
         info["intervals"]["heuristic_backward"] = wpb.astype(np.int64)
-    # §2.1.1 move legality (cached per grid)
-    mask = _masks_for(grid, nbh)
-    moves, costs = MOVES_24, _COSTS_24
-    ws = _workspace(grid.height * grid.width)
-    while True:
-        out = _search(mask, grid.height, grid.width, moves, costs, nbh,
-                      s[1] * grid.width + s[0], g[1] * grid.width + g[0], bidirectional, exact, kind,
-                      wpf, progf, remf, wpb, progb, remb, iv, ivt, iveps,
-                      weight, beta, float(opt["d_cap"]) - float(opt["epsilon"]),
-                      ALTERNATIONS.index(opt["alternation"]),
-                      ws.g_f, ws.g_b, ws.par_f, ws.par_b, ws.mark_f, ws.mark_b, ws.next_base(),
-                      *ws.heap_f, *ws.heap_b)
-        path, cost, expanded, generated, meet_u, meet_v, overflow = out
-        if not overflow:
-            break
-        ws.grow_heaps(2 * len(ws.heap_f[0]))     # rare: the buffers stay grown for later queries
+    # §2.1.1 move legality (cached per grid); the search runs on the workspace's padded flat grid,
+    # so every point it measures against is shifted by the padding
+    ws = workspace(grid)
+    fmask, bmask = _padded_masks(grid, ws, nbh)
+    for arr in (wpf, wpb, iv):
+        arr += PAD
+    with ws.lock:
+        fwd, bwd = ws.side(0), ws.side(1)
+        gen_f, gen_b = fwd.next_gen(), bwd.next_gen()
+        kf, nf = fwd.heap(nbh)
+        kb, nb = bwd.heap(nbh) if bidirectional else (kf[:0], nf[:0])
+        cost, expanded, generated, meet_u, meet_v = _search(
+            fmask, bmask, ws.wp, _offsets(ws), _COSTS_24, nbh, ws.index(s), ws.index(g), bidirectional,
+            exact, kind, wpf, progf, remf, wpb, progb, remb, iv, ivt, iveps,
+            weight, beta, float(opt["d_cap"]) - float(opt["epsilon"]), ALTERNATIONS.index(opt["alternation"]),
+            fwd.g, fwd.parent, fwd.stamp, gen_f, kf, nf, bwd.g, bwd.parent, bwd.stamp, gen_b, kb, nb)
+        path = _join(ws, fwd.parent, bwd.parent, meet_u, meet_v, bidirectional) if meet_u >= 0 else None
     dt = time.perf_counter() - t0
-    if len(path) == 0:
+    if path is None:
         return PlanResult.failure(f"no path from {s} to {g}: the goal is not reachable", method=name,
                                   expanded=int(expanded), generated=int(generated), time_s=dt, info=info)
-    w = grid.width
-    info.update(cost=float(cost), meet=((meet_u % w, meet_u // w), (meet_v % w, meet_v // w)))
+    mu, mv = ws.cells(np.array([meet_u, meet_v])).tolist()
+    info.update(cost=float(cost), meet=(tuple(mu), tuple(mv)))
     return PlanResult(True, path, int(expanded), int(generated), dt, "ok", name, info)
