@@ -157,46 +157,6 @@ def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float, by:
     return np.sqrt(qx * qx + qy * qy)
 
 
-@njit(cache=True, inline="always")
-def _piecewise_h(x: float, y: float, wp: np.ndarray, prog: np.ndarray, rem: np.ndarray, backward: bool,
-                 iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray,
-                 sx: float, sy: float, lx: float, ly: float, inv_l2: float,
-                 kind: int, weight: float, beta: float, dspan: float, cap_exp: float,
-                 balanced: bool) -> float:
-    """H_i(n) = H(n) + C_i(n) (Eq. 6) for one side of the search.
-
-    ``t`` is the foot point of n on S→G (Eq. 4's projection; 0 at S, 1 at G). ``H`` is the base
-    heuristic to the side's target through the meeting node: ``wp`` = (root, M, target) with
-    ``prog`` their progress seen from the side and ``rem`` the H-cost from each to the target.
-    The piecewise intervals ``iv`` = (S, J1, …, Jk, G) with progress ``ivt`` each have their own
-    safety band ``iveps``; C_i is the penalty term (Eq. 5) on the distance to interval i's segment.
-    """
-    m = wp.shape[0]
-    if balanced:
-        # exact mode: the average potential (h(n, target) - h(n, root)) / 2 of each side; the two
-        # sides' keys then sum to a lower bound on any S-G path through both frontiers
-        return 0.5 * (_norm(kind, x - wp[m - 1, 0], y - wp[m - 1, 1])
-                      - _norm(kind, x - wp[0, 0], y - wp[0, 1]))
-    t = ((x - sx) * lx + (y - sy) * ly) * inv_l2
-    p = 1.0 - t if backward else t
-    i = 1
-    while i < m - 1 and prog[i] <= p:
-        i += 1
-    hval = weight * (_norm(kind, x - wp[i, 0], y - wp[i, 1]) + rem[i])
-    if beta > 0.0:
-        k = iv.shape[0]
-        j = 1
-        while j < k - 1 and ivt[j] <= t:
-            j += 1
-        d = _segment_distance(x, y, iv[j - 1, 0], iv[j - 1, 1], iv[j, 0], iv[j, 1])       # Eq. 4
-        eps = iveps[j - 1]
-        if d - eps >= dspan:
-            hval += beta * cap_exp                   # beyond d_cap the penalty is a constant
-        elif d > eps:
-            hval += beta * (np.exp(d - eps) - 1.0)                                         # Eq. 5
-    return hval
-
-
 # ----------------------------------------------------------------------------- the search
 #: ties toward larger G folded into the open-list key, ``F - TIE_EPS·G`` (as in ``astar``): the
 #: exact mode's cost is then optimal to a relative 2^-30.
@@ -206,9 +166,7 @@ TIE_EPS = 2.0**-30
 @njit(cache=True)
 def _search(fmask: np.ndarray, bmask: np.ndarray, wp: int, offs: np.ndarray, costs: np.ndarray,
             nmoves: int, s: int, goal: int, bidirectional: bool, exact: bool, kind: int,
-            wpf: np.ndarray, progf: np.ndarray, remf: np.ndarray,
-            wpb: np.ndarray, progb: np.ndarray, remb: np.ndarray,
-            iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray,
+            ways: np.ndarray, iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray,
             weight: float, beta: float, dspan: float, alternation: int,
             g_f: np.ndarray, par_f: np.ndarray, st_f: np.ndarray, gen_f: int, kf: np.ndarray, nf: np.ndarray,
             g_b: np.ndarray, par_b: np.ndarray, st_b: np.ndarray, gen_b: int, kb: np.ndarray, nb: np.ndarray):
@@ -236,22 +194,25 @@ def _search(fmask: np.ndarray, bmask: np.ndarray, wp: int, offs: np.ndarray, cos
     balanced = exact and bidirectional
     cap_exp = np.exp(dspan) - 1.0               # exp(d_cap - ε) - 1, the penalty's ceiling / β
     # roots: S on the forward side, G on the backward side (each closed at its first expansion)
+    # each side's base heuristic H through the meeting node: ways[side] = (target x, y, M x, y, the
+    # side's progress at M, H-cost from M to the target); progress -1 means no way-point
+    f_tx, f_ty, f_mx, f_my, f_pm, f_rm = ways[0, 0], ways[0, 1], ways[0, 2], ways[0, 3], ways[0, 4], \
+        ways[0, 5]
+    b_tx, b_ty, b_mx, b_my, b_pm, b_rm = ways[1, 0], ways[1, 1], ways[1, 2], ways[1, 3], ways[1, 4], \
+        ways[1, 5]
+    nseg = iv.shape[0] - 1
+    # roots: S on the forward side, G on the backward side (alone in their open lists: key 0)
     g_f[s] = 0.0
     par_f[s] = -1
     st_f[s] = open_f
-    hs = _piecewise_h(sx, sy, wpf, progf, remf, False, iv, ivt, iveps, sx, sy, lx, ly, inv_l2,
-                      kind, weight, beta, dspan, cap_exp, balanced)
-    size_f = heap4_push(kf, nf, 0, hs, s)
+    size_f = heap4_push(kf, nf, 0, 0.0, s)
     size_b = 0
     generated = 1
     if bidirectional:
         g_b[goal] = 0.0
         par_b[goal] = -1
         st_b[goal] = open_b
-        hg = _piecewise_h(float(goal % wp), float(goal // wp), wpb, progb, remb, True,
-                          iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan, cap_exp,
-                          balanced)
-        size_b = heap4_push(kb, nb, 0, hg, goal)
+        size_b = heap4_push(kb, nb, 0, 0.0, goal)
         generated += 1
     expanded = 0
     best = np.inf          # μ: cost of the best S–G connection seen so far
@@ -280,7 +241,7 @@ def _search(fmask: np.ndarray, bmask: np.ndarray, wp: int, offs: np.ndarray, cos
             g_me, par_me, st_me, open_me, closed_me = g_f, par_f, st_f, open_f, closed_f
             g_ot, st_ot, open_ot, closed_ot = g_b, st_b, open_b, closed_b
             keys, nodes, size = kf, nf, size_f
-            wpt, prog, rem = wpf, progf, remf
+            tx, ty, mx, my, pm, rm, rx, ry = f_tx, f_ty, f_mx, f_my, f_pm, f_rm, b_tx, b_ty
         else:
             if size_b == 0:
                 break
@@ -293,7 +254,7 @@ def _search(fmask: np.ndarray, bmask: np.ndarray, wp: int, offs: np.ndarray, cos
             g_me, par_me, st_me, open_me, closed_me = g_b, par_b, st_b, open_b, closed_b
             g_ot, st_ot, open_ot, closed_ot = g_f, st_f, open_f, closed_f
             keys, nodes, size = kb, nb, size_b
-            wpt, prog, rem = wpb, progb, remb
+            tx, ty, mx, my, pm, rm, rx, ry = b_tx, b_ty, b_mx, b_my, b_pm, b_rm, f_tx, f_ty
         if bidirectional:
             side = 1 - side
         if balanced and best <= top_f + top_b:
@@ -338,9 +299,29 @@ def _search(fmask: np.ndarray, bmask: np.ndarray, wp: int, offs: np.ndarray, cos
                     best = ng + g_ot[v]                  # a connection through v (exact mode's μ)
                     meet_u = v
                     meet_v = v
-                hv = _piecewise_h(float(v % wp), float(v // wp), wpt, prog, rem, not forward,
-                                  iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan,
-                                  cap_exp, balanced)
+                # the piecewise evaluation F = G + H_i (Eq. 1, 6, 7)
+                x = float(v % wp)
+                y = float(v // wp)
+                if balanced:
+                    # exact mode: the average potential (h(n, target) - h(n, root)) / 2 of each
+                    # side; the two sides' keys sum to a lower bound on any S-G path between them
+                    hv = 0.5 * (_norm(kind, x - tx, y - ty) - _norm(kind, x - rx, y - ry))
+                else:
+                    t = ((x - sx) * lx + (y - sy) * ly) * inv_l2      # foot of n on S→G (Eq. 4)
+                    if (t if forward else 1.0 - t) < pm:
+                        hv = weight * (_norm(kind, x - mx, y - my) + rm)    # by way of M
+                    else:
+                        hv = weight * _norm(kind, x - tx, y - ty)
+                    if beta > 0.0:
+                        j = 1
+                        while j < nseg and ivt[j] <= t:
+                            j += 1                                 # the interval i of n
+                        d = _segment_distance(x, y, iv[j - 1, 0], iv[j - 1, 1], iv[j, 0], iv[j, 1])
+                        eps = iveps[j - 1]
+                        if d - eps >= dspan:
+                            hv += beta * cap_exp        # beyond d_cap the penalty is a constant
+                        elif d > eps:
+                            hv += beta * (np.exp(d - eps) - 1.0)        # penalty term C_i (Eq. 5)
                 size = heap4_push(keys, nodes, size, ng + hv - TIE_EPS * ng, v)
                 generated += 1
         if forward:
@@ -405,6 +386,15 @@ def _waypoints(points: list[tuple[int, int]], progress: list[float],
         rem[i] = rem[i + 1] + _norm(kind, float(pts[i][0] - pts[i + 1][0]), float(pts[i][1] - pts[i + 1][1]))
     return (np.array(pts, np.float64), np.array([progress[i] for i in keep], np.float64),
             np.array(rem, np.float64))
+
+
+def _side_ways(wp: np.ndarray, prog: np.ndarray, rem: np.ndarray) -> list[float]:
+    """One side's row of the kernel's ``ways``: target (padded), meeting node (padded), the side's
+    progress at M and H(M, target) — or progress -1 when the side heads straight for its target."""
+    tx, ty = wp[-1] + PAD
+    if len(wp) < 3:
+        return [tx, ty, 0.0, 0.0, -1.0, 0.0]
+    return [tx, ty, wp[1, 0] + PAD, wp[1, 1] + PAD, prog[1], rem[1]]
 
 
 def _progress(cells, start: tuple[int, int], goal: tuple[int, int]) -> list[float]:
@@ -572,8 +562,8 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     # so every point it measures against is shifted by the padding
     ws = workspace(grid)
     fmask, bmask = _padded_masks(grid, ws, nbh)
-    for arr in (wpf, wpb, iv):
-        arr += PAD
+    ways = np.array([_side_ways(wpf, progf, remf), _side_ways(wpb, progb, remb)])
+    iv += PAD
     with ws.lock:
         fwd, bwd = ws.side(0), ws.side(1)
         gen_f, gen_b = fwd.next_gen(), bwd.next_gen()
@@ -581,7 +571,7 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
         kb, nb = bwd.heap(nbh) if bidirectional else (kf[:0], nf[:0])
         cost, expanded, generated, meet_u, meet_v = _search(
             fmask, bmask, ws.wp, _offsets(ws), _COSTS_24, nbh, ws.index(s), ws.index(g), bidirectional,
-            exact, kind, wpf, progf, remf, wpb, progb, remb, iv, ivt, iveps,
+            exact, kind, ways, iv, ivt, iveps,
             weight, beta, float(opt["d_cap"]) - float(opt["epsilon"]), ALTERNATIONS.index(opt["alternation"]),
             fwd.g, fwd.parent, fwd.stamp, gen_f, kf, nf, bwd.g, bwd.parent, bwd.stamp, gen_b, kb, nb)
         path = _join(ws, fwd.parent, bwd.parent, meet_u, meet_v, bidirectional) if meet_u >= 0 else None
