@@ -43,12 +43,12 @@ from numba import njit
 from planners.geometry import supercover
 from planners.grid import GridMap
 from planners.result import PlanResult
-from planners.search._heap import heap4_pop, heap4_push
+from planners.search._heap import heap4_new, heap4_pop, heap4_push
 from planners.search.astar import trace_path
 from planners.search.jump_points import JumpPointSelection, select_jump_points
 from planners.search.meeting_node import MeetingNode, find_meeting_node
 from planners.search.neighbourhoods import MOVES_8, MOVES_24, move_costs
-from planners.search.workspace import PAD, Workspace, workspace
+from planners.search.workspace import PAD, SearchSide, Workspace, workspace
 
 # ----------------------------------------------------------------------------- options
 #: Penalty factor β of Eq. 5 (chosen by measurement, see README "BJA*").
@@ -164,22 +164,25 @@ TIE_EPS = 2.0**-30
 
 
 @njit(cache=True)
-def _search(fmask: np.ndarray, bmask: np.ndarray, wp: int, offs: np.ndarray, costs: np.ndarray,
+def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndarray,
             nmoves: int, s: int, goal: int, bidirectional: bool, exact: bool, kind: int,
             ways: np.ndarray, iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray,
             weight: float, beta: float, dspan: float, alternation: int,
-            g_f: np.ndarray, par_f: np.ndarray, st_f: np.ndarray, gen_f: int, kf: np.ndarray, nf: np.ndarray,
-            g_b: np.ndarray, par_b: np.ndarray, st_b: np.ndarray, gen_b: int, kb: np.ndarray, nb: np.ndarray):
+            g: np.ndarray, par: np.ndarray, st: np.ndarray, gen: int,
+            kf: np.ndarray, nf: np.ndarray, kb: np.ndarray, nb: np.ndarray):
     """Forward (from S) and, if ``bidirectional``, backward (from G) best-first search on the padded
-    flat grid of a :class:`~planners.search.workspace.Workspace` (row stride ``wp``; coordinates
-    of way-points and intervals are padded ones too).
+    flat grid of a :class:`~planners.search.workspace.Workspace` (``n`` cells, row stride ``wp``;
+    the coordinates in ``ways`` and ``iv`` are padded ones too).
 
-    ``fmask[u]`` bit k: the move k from u is legal; ``bmask[u]`` bit k: the move k *into* u (from
-    ``u - offs[k]``) is legal — so the backward side relaxes predecessors with one bit test as well,
-    and no move ever leaves the map. Buffers follow the workspace's generation stamps (``st ==
-    gen`` open, ``gen + 1`` closed); heaps hold ``nmoves × cells + 1`` entries (never overflow).
-    Returns ``(cost, expanded, generated, meet_u, meet_v)``: the joining link runs from ``meet_u``
-    (forward tree) to ``meet_v`` (backward tree); ``meet_u < 0`` when no path exists.
+    Both sides live in one set of buffers of ``2n`` entries — the forward side at ``[0, n)``, the
+    backward side at ``[n, 2n)`` — so switching sides is an index offset, not an array swap:
+    ``masks[u]`` bit k: the move k from u is legal; ``masks[n + u]`` bit k: the move k *into* u
+    (from ``u - offs[k]``) is legal, so the backward side relaxes predecessors with one bit test
+    too and no move ever leaves the map. ``g``, ``par`` (side-local parent, -1 at the root) and
+    ``st`` follow the workspace's generation stamps (``st == gen`` open, ``gen + 1`` closed); each
+    heap holds ``nmoves × n + 1`` entries (never overflows). Returns ``(cost, expanded,
+    generated, meet_u, meet_v)``: the joining link runs from ``meet_u`` (forward tree) to
+    ``meet_v`` (backward tree); ``meet_u < 0`` when no path exists.
     """
     sx = float(s % wp)
     sy = float(s // wp)
@@ -187,31 +190,22 @@ def _search(fmask: np.ndarray, bmask: np.ndarray, wp: int, offs: np.ndarray, cos
     ly = float(goal // wp) - sy
     l2 = lx * lx + ly * ly
     inv_l2 = 1.0 / l2 if l2 > 0.0 else 0.0
-    open_f = gen_f
-    closed_f = gen_f + 1
-    open_b = gen_b
-    closed_b = gen_b + 1
+    opened = gen
+    closed = gen + 1
     balanced = exact and bidirectional
     cap_exp = np.exp(dspan) - 1.0               # exp(d_cap - ε) - 1, the penalty's ceiling / β
-    # roots: S on the forward side, G on the backward side (each closed at its first expansion)
-    # each side's base heuristic H through the meeting node: ways[side] = (target x, y, M x, y, the
-    # side's progress at M, H-cost from M to the target); progress -1 means no way-point
-    f_tx, f_ty, f_mx, f_my, f_pm, f_rm = ways[0, 0], ways[0, 1], ways[0, 2], ways[0, 3], ways[0, 4], \
-        ways[0, 5]
-    b_tx, b_ty, b_mx, b_my, b_pm, b_rm = ways[1, 0], ways[1, 1], ways[1, 2], ways[1, 3], ways[1, 4], \
-        ways[1, 5]
     nseg = iv.shape[0] - 1
     # roots: S on the forward side, G on the backward side (alone in their open lists: key 0)
-    g_f[s] = 0.0
-    par_f[s] = -1
-    st_f[s] = open_f
+    g[s] = 0.0
+    par[s] = -1
+    st[s] = opened
     size_f = heap4_push(kf, nf, 0, 0.0, s)
     size_b = 0
     generated = 1
     if bidirectional:
-        g_b[goal] = 0.0
-        par_b[goal] = -1
-        st_b[goal] = open_b
+        g[n + goal] = 0.0
+        par[n + goal] = -1
+        st[n + goal] = opened
         size_b = heap4_push(kb, nb, 0, 0.0, goal)
         generated += 1
     expanded = 0
@@ -233,28 +227,22 @@ def _search(fmask: np.ndarray, bmask: np.ndarray, wp: int, offs: np.ndarray, cos
                 break
             top_f = kf[0]
             u, size_f = heap4_pop(kf, nf, size_f)
-            if st_f[u] == closed_f:
-                continue
-            st_f[u] = closed_f
-            # this side's buffers ("me") and the other side's ("ot")
-            mask, sign = fmask, 1
-            g_me, par_me, st_me, open_me, closed_me = g_f, par_f, st_f, open_f, closed_f
-            g_ot, st_ot, open_ot, closed_ot = g_b, st_b, open_b, closed_b
-            keys, nodes, size = kf, nf, size_f
-            tx, ty, mx, my, pm, rm, rx, ry = f_tx, f_ty, f_mx, f_my, f_pm, f_rm, b_tx, b_ty
+            me = 0                         # offset of this side's entries, ot: the other side's
+            ot = n
+            sign = 1
+            w = 0                          # this side's row of ways
         else:
             if size_b == 0:
                 break
             top_b = kb[0]
             u, size_b = heap4_pop(kb, nb, size_b)
-            if st_b[u] == closed_b:
-                continue
-            st_b[u] = closed_b
-            mask, sign = bmask, -1
-            g_me, par_me, st_me, open_me, closed_me = g_b, par_b, st_b, open_b, closed_b
-            g_ot, st_ot, open_ot, closed_ot = g_f, st_f, open_f, closed_f
-            keys, nodes, size = kb, nb, size_b
-            tx, ty, mx, my, pm, rm, rx, ry = b_tx, b_ty, b_mx, b_my, b_pm, b_rm, f_tx, f_ty
+            me = n
+            ot = 0
+            sign = -1
+            w = 1
+        if st[me + u] == closed:
+            continue                       # stale entry (lazy deletion)
+        st[me + u] = closed
         if bidirectional:
             side = 1 - side
         if balanced and best <= top_f + top_b:
@@ -262,41 +250,50 @@ def _search(fmask: np.ndarray, bmask: np.ndarray, wp: int, offs: np.ndarray, cos
         expanded += 1
         if not bidirectional:
             if u == goal:
-                best = g_f[u]
+                best = g[u]
                 meet_u = u
                 meet_v = u
                 break
-        elif st_ot[u] == closed_ot and not exact:
-            best = g_f[u] + g_b[u]         # popped a node the other side has closed: they meet
+        elif st[ot + u] == closed and not exact:
+            best = g[u] + g[n + u]         # popped a node the other side has closed: they meet
             meet_u = u
             meet_v = u
             break
-        gu = g_me[u]
+        # this side's base heuristic H, through the meeting node: ways[w] = (target x, y, M x, y,
+        # the side's progress at M, H(M, target), root x, y); progress -1: no way-point
+        tx, ty, mx, my = ways[w, 0], ways[w, 1], ways[w, 2], ways[w, 3]
+        pm, rm, rx, ry = ways[w, 4], ways[w, 5], ways[w, 6], ways[w, 7]
+        gu = g[me + u]
         met = False
-        bits = mask[u]
+        bits = masks[me + u]
         for k in range(nmoves):
             if not (bits >> k) & 1:
                 continue
             v = u + sign * offs[k]
             ng = gu + costs[k]
-            sv = st_ot[v]
-            if bidirectional and sv >= open_ot:
-                if not exact and sv == closed_ot:
+            sv = st[ot + v]
+            if bidirectional and sv >= opened:
+                if not exact and sv == closed:
                     # fast mode: the first meeting; keep the best link of this expansion
-                    if ng + g_ot[v] < best:
-                        best = ng + g_ot[v]
-                        meet_u, meet_v = (u, v) if forward else (v, u)
+                    if ng + g[ot + v] < best:
+                        best = ng + g[ot + v]
+                        if forward:
+                            meet_u = u
+                            meet_v = v
+                        else:
+                            meet_u = v
+                            meet_v = u
                     met = True
                     continue
-            sm = st_me[v]
-            if sm == closed_me:
+            sm = st[me + v]
+            if sm == closed:
                 continue
-            if sm != open_me or ng < g_me[v]:
-                g_me[v] = ng
-                par_me[v] = u
-                st_me[v] = open_me
-                if exact and bidirectional and sv >= open_ot and ng + g_ot[v] < best:
-                    best = ng + g_ot[v]                  # a connection through v (exact mode's μ)
+            if sm != opened or ng < g[me + v]:
+                g[me + v] = ng
+                par[me + v] = u
+                st[me + v] = opened
+                if exact and bidirectional and sv >= opened and ng + g[ot + v] < best:
+                    best = ng + g[ot + v]                # a connection through v (exact mode's μ)
                     meet_u = v
                     meet_v = v
                 # the piecewise evaluation F = G + H_i (Eq. 1, 6, 7)
@@ -322,54 +319,75 @@ def _search(fmask: np.ndarray, bmask: np.ndarray, wp: int, offs: np.ndarray, cos
                             hv += beta * cap_exp        # beyond d_cap the penalty is a constant
                         elif d > eps:
                             hv += beta * (np.exp(d - eps) - 1.0)        # penalty term C_i (Eq. 5)
-                size = heap4_push(keys, nodes, size, ng + hv - TIE_EPS * ng, v)
+                key = ng + hv - TIE_EPS * ng
+                if forward:
+                    size_f = heap4_push(kf, nf, size_f, key, v)
+                else:
+                    size_b = heap4_push(kb, nb, size_b, key, v)
                 generated += 1
-        if forward:
-            size_f = size
-        else:
-            size_b = size
         if met:
             break
     return best, expanded, generated, meet_u, meet_v
 
 
-def _join(ws: Workspace, par_f: np.ndarray, par_b: np.ndarray, meet_u: int, meet_v: int,
-          bidirectional: bool) -> np.ndarray:
+def _join(ws: Workspace, par: np.ndarray, meet_u: int, meet_v: int, bidirectional: bool) -> np.ndarray:
     """The path S … meet_u (forward parents), then meet_v … G (backward parents), as cells."""
-    head = trace_path(par_f, meet_u, ws.wp, PAD)
+    head = trace_path(par[:ws.n], meet_u, ws.wp, PAD)
     if not bidirectional:
         return head
-    tail = trace_path(par_b, meet_v, ws.wp, PAD)[::-1]        # meet_v first, G last
+    tail = trace_path(par[ws.n:], meet_v, ws.wp, PAD)[::-1]        # meet_v first, G last
     if meet_u == meet_v:
         tail = tail[1:]
     return np.concatenate([head, tail])
 
 
-# ----------------------------------------------------------------------------- per-grid tables
-_TABLES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+# ----------------------------------------------------------------------------- per-grid state
+class _GridState:
+    """What BJA* keeps per grid (cached weakly on the :class:`GridMap`; queries on a grid hold its
+    workspace's lock): the legality masks on the padded flat grid per neighbourhood, and the
+    search buffers of both sides (one :class:`SearchSide` of ``2n`` entries, forward then backward,
+    plus the backward open list)."""
+
+    def __init__(self, grid: GridMap, ws: Workspace) -> None:
+        self.grid = weakref.ref(grid)
+        self.ws = ws
+        self.offs = (MOVES_24[:, 1] * ws.wp + MOVES_24[:, 0]).astype(np.int64)   # flat move offsets
+        self.buffers = SearchSide(2 * ws.n)
+        self.back_heap = heap4_new(16)
+        self._masks: dict[int, np.ndarray] = {}
+
+    def masks(self, neighbourhood: int) -> np.ndarray:
+        """Forward then backward legality masks (``2n`` entries): forward bit k of u =
+        :func:`move_masks` (move k from u legal); backward bit k of u = move k into u legal (forward
+        bit k of ``u - offs[k]``). Padding cells have no legal move."""
+        if neighbourhood not in self._masks:
+            grid, ws = self.grid(), self.ws
+            h, w = grid.height, grid.width
+            fwd = np.zeros((ws.hp, ws.wp), np.uint32)
+            fwd[PAD:PAD + h, PAD:PAD + w] = move_masks(grid.blocked, neighbourhood).reshape(h, w)
+            bwd = np.zeros_like(fwd)
+            for k, (dx, dy) in enumerate(MOVES_24.tolist()[:neighbourhood]):
+                src = fwd[PAD - dy:PAD - dy + h, PAD - dx:PAD - dx + w]       # the move's sources
+                bwd[PAD:PAD + h, PAD:PAD + w] |= src & np.uint32(1 << k)
+            self._masks[neighbourhood] = np.concatenate([fwd.ravel(), bwd.ravel()])
+        return self._masks[neighbourhood]
+
+    def heaps(self, moves: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Forward and backward open lists, each with room for ``moves × n + 1`` entries."""
+        kf, nf = self.buffers.heap(moves)
+        if self.back_heap[0].shape[0] < moves * self.ws.n + 1:
+            self.back_heap = heap4_new(moves * self.ws.n + 1)
+        return kf, nf, *self.back_heap
 
 
-def _padded_masks(grid: GridMap, ws: Workspace, neighbourhood: int) -> tuple[np.ndarray, np.ndarray]:
-    """Forward and backward legality masks on the workspace's padded flat grid, cached per grid:
-    forward bit k of u = :func:`move_masks` (move k from u legal), backward bit k of u = move k into
-    u legal (forward bit k of ``u - offs[k]``). Padding cells have no legal move."""
-    per_grid = _TABLES.setdefault(grid, {})
-    if neighbourhood not in per_grid:
-        h, w = grid.height, grid.width
-        fwd = np.zeros((ws.hp, ws.wp), np.uint32)
-        fwd[PAD:PAD + h, PAD:PAD + w] = move_masks(grid.blocked, neighbourhood).reshape(h, w)
-        bwd = np.zeros_like(fwd)
-        inner = (slice(PAD, PAD + h), slice(PAD, PAD + w))
-        for k, (dx, dy) in enumerate(MOVES_24.tolist()[:neighbourhood]):
-            src = fwd[PAD - dy:PAD - dy + h, PAD - dx:PAD - dx + w]
-            bwd[inner] |= src & np.uint32(1 << k)
-        per_grid[neighbourhood] = (fwd.ravel(), bwd.ravel())
-    return per_grid[neighbourhood]
+_STATES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def _offsets(ws: Workspace) -> np.ndarray:
-    """Flat padded offset of each of the 24 moves."""
-    return (MOVES_24[:, 1] * ws.wp + MOVES_24[:, 0]).astype(np.int64)
+def _state(grid: GridMap) -> _GridState:
+    st = _STATES.get(grid)
+    if st is None:
+        st = _STATES[grid] = _GridState(grid, workspace(grid))
+    return st
 
 
 # ----------------------------------------------------------------------------- way-points
@@ -392,9 +410,10 @@ def _side_ways(wp: np.ndarray, prog: np.ndarray, rem: np.ndarray) -> list[float]
     """One side's row of the kernel's ``ways``: target (padded), meeting node (padded), the side's
     progress at M and H(M, target) — or progress -1 when the side heads straight for its target."""
     tx, ty = wp[-1] + PAD
+    rx, ry = wp[0] + PAD
     if len(wp) < 3:
-        return [tx, ty, 0.0, 0.0, -1.0, 0.0]
-    return [tx, ty, wp[1, 0] + PAD, wp[1, 1] + PAD, prog[1], rem[1]]
+        return [tx, ty, 0.0, 0.0, -1.0, 0.0, rx, ry]
+    return [tx, ty, wp[1, 0] + PAD, wp[1, 1] + PAD, prog[1], rem[1], rx, ry]
 
 
 def _progress(cells, start: tuple[int, int], goal: tuple[int, int]) -> list[float]:
@@ -560,21 +579,21 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
         info["intervals"]["heuristic_backward"] = wpb.astype(np.int64)
     # §2.1.1 move legality (cached per grid); the search runs on the workspace's padded flat grid,
     # so every point it measures against is shifted by the padding
-    ws = workspace(grid)
-    fmask, bmask = _padded_masks(grid, ws, nbh)
+    state = _state(grid)
+    ws = state.ws
+    masks = state.masks(nbh)
     ways = np.array([_side_ways(wpf, progf, remf), _side_ways(wpb, progb, remb)])
     iv += PAD
     with ws.lock:
-        fwd, bwd = ws.side(0), ws.side(1)
-        gen_f, gen_b = fwd.next_gen(), bwd.next_gen()
-        kf, nf = fwd.heap(nbh)
-        kb, nb = bwd.heap(nbh) if bidirectional else (kf[:0], nf[:0])
+        buf = state.buffers
+        gen = buf.next_gen()
+        kf, nf, kb, nb = state.heaps(nbh)
         cost, expanded, generated, meet_u, meet_v = _search(
-            fmask, bmask, ws.wp, _offsets(ws), _COSTS_24, nbh, ws.index(s), ws.index(g), bidirectional,
+            masks, ws.n, ws.wp, state.offs, _COSTS_24, nbh, ws.index(s), ws.index(g), bidirectional,
             exact, kind, ways, iv, ivt, iveps,
             weight, beta, float(opt["d_cap"]) - float(opt["epsilon"]), ALTERNATIONS.index(opt["alternation"]),
-            fwd.g, fwd.parent, fwd.stamp, gen_f, kf, nf, bwd.g, bwd.parent, bwd.stamp, gen_b, kb, nb)
-        path = _join(ws, fwd.parent, bwd.parent, meet_u, meet_v, bidirectional) if meet_u >= 0 else None
+            buf.g, buf.parent, buf.stamp, gen, kf, nf, kb, nb)
+        path = _join(ws, buf.parent, meet_u, meet_v, bidirectional) if meet_u >= 0 else None
     dt = time.perf_counter() - t0
     if path is None:
         return PlanResult.failure(f"no path from {s} to {g}: the goal is not reachable", method=name,
