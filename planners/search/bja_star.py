@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 from numba import njit
+from numba.cpython.unsafe.numbers import trailing_zeros
 
 from planners.geometry import supercover
 from planners.grid import GridMap
@@ -165,7 +166,7 @@ TIE_EPS = 2.0**-30
 
 @njit(cache=True)
 def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndarray,
-            nmoves: int, s: int, goal: int, bidirectional: bool, exact: bool, kind: int,
+            s: int, goal: int, bidirectional: bool, exact: bool, kind: int,
             ways: np.ndarray, iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray,
             weight: float, beta: float, dspan: float, alternation: int,
             g: np.ndarray, par: np.ndarray, st: np.ndarray, gen: int,
@@ -180,7 +181,7 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndar
     (from ``u - offs[k]``) is legal, so the backward side relaxes predecessors with one bit test
     too and no move ever leaves the map. ``g``, ``par`` (side-local parent, -1 at the root) and
     ``st`` follow the workspace's generation stamps (``st == gen`` open, ``gen + 1`` closed); each
-    heap holds ``nmoves × n + 1`` entries (never overflows). Returns ``(cost, expanded,
+    heap holds ``moves × n + 1`` entries (never overflows). Returns ``(cost, expanded,
     generated, meet_u, meet_v)``: the joining link runs from ``meet_u`` (forward tree) to
     ``meet_v`` (backward tree); ``meet_u < 0`` when no path exists.
     """
@@ -266,9 +267,9 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndar
         gu = g[me + u]
         met = False
         bits = masks[me + u]
-        for k in range(nmoves):
-            if not (bits >> k) & 1:
-                continue
+        while bits:
+            k = trailing_zeros(bits)       # the next legal move
+            bits &= bits - np.uint32(1)
             v = u + sign * offs[k]
             ng = gu + costs[k]
             sv = st[ot + v]
@@ -589,7 +590,7 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
         gen = buf.next_gen()
         kf, nf, kb, nb = state.heaps(nbh)
         cost, expanded, generated, meet_u, meet_v = _search(
-            masks, ws.n, ws.wp, state.offs, _COSTS_24, nbh, ws.index(s), ws.index(g), bidirectional,
+            masks, ws.n, ws.wp, state.offs, _COSTS_24, ws.index(s), ws.index(g), bidirectional,
             exact, kind, ways, iv, ivt, iveps,
             weight, beta, float(opt["d_cap"]) - float(opt["epsilon"]), ALTERNATIONS.index(opt["alternation"]),
             buf.g, buf.parent, buf.stamp, gen, kf, nf, kb, nb)
