@@ -80,12 +80,6 @@ def line_cells(start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray:
     return _line_cells(sx, sy, gx, gy)
 
 
-def _dist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Euclidean distances between matching rows of two ``(n, 2)`` cell arrays."""
-    d = (a - b).astype(np.float64)
-    return np.hypot(d[:, 0], d[:, 1])
-
-
 @njit(cache=True)
 def _scan(blocked: np.ndarray, line: np.ndarray, threshold: float):
     """One pass along the line: blocked runs and free stretches (index pairs into ``line``), each
@@ -137,26 +131,48 @@ def _scan(blocked: np.ndarray, line: np.ndarray, threshold: float):
     return runs[:nr].copy(), free[:nf].copy(), spans, is_open, jump_idx[:nj].copy()
 
 
+@njit(cache=True)
+def _select(blocked: np.ndarray, line: np.ndarray, threshold: float):
+    """Everything of :class:`JumpPointSelection` but the line, in one compiled pass (a query pays
+    one call instead of a dozen small numpy operations)."""
+    runs, stretches, spans, is_open, jump_idx = _scan(blocked, line, threshold)
+    r = runs.shape[0]
+    flanks = np.empty((r, 2, 2), np.int64)
+    d1 = np.empty(r, np.float64)
+    for i in range(r):
+        for c in range(2):
+            flanks[i, 0, c] = line[runs[i, 0] - 1, c]      # the free cell in front of the run
+            flanks[i, 1, c] = line[runs[i, 1] + 1, c]      # ... and behind it
+        d1[i] = np.hypot(flanks[i, 1, 0] - flanks[i, 0, 0], flanks[i, 1, 1] - flanks[i, 0, 1])
+    d2 = np.nan
+    d3 = np.nan
+    if r > 0:
+        n = line.shape[0]
+        d2 = np.hypot(flanks[0, 0, 0] - line[0, 0], flanks[0, 0, 1] - line[0, 1])
+        d3 = np.hypot(line[n - 1, 0] - flanks[r - 1, 1, 0], line[n - 1, 1] - flanks[r - 1, 1, 1])
+    jump_points = np.empty((jump_idx.shape[0], 2), np.int64)
+    for i in range(jump_idx.shape[0]):
+        jump_points[i, 0] = line[jump_idx[i], 0]
+        jump_points[i, 1] = line[jump_idx[i], 1]
+    return runs, flanks, d1, d2, d3, stretches, spans, is_open, jump_points
+
+
 def select_jump_points(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
                        threshold: int = 3) -> JumpPointSelection:
     """Select the jump points of S→G on the occupancy grid ``blocked`` (``[y, x]``, True = blocked).
 
     ``threshold`` is the least number of cells a free stretch must span to count as an open area.
-    Start and goal must be free cells of the grid (the planner checks that first). Vectorised:
-    no per-cell Python.
+    Start and goal must be free cells of the grid (the planner checks that first). Compiled: no
+    per-cell Python.
     """
     if isinstance(threshold, bool) or not isinstance(threshold, (int, np.integer)) or threshold < 1:
         raise ValueError(f"jump_threshold must be an integer >= 1 (cells), got {threshold!r}")
-    line = line_cells(start, goal)
     h, w = blocked.shape
-    if line[:, 0].min() < 0 or line[:, 1].min() < 0 or line[:, 0].max() >= w or line[:, 1].max() >= h:
-        raise ValueError(f"the line from {tuple(start)} to {tuple(goal)} leaves the {w}x{h} map")
-    runs, stretches, spans, is_open, jump_idx = _scan(blocked, line, float(threshold))
-    # The nearest free cells in front of and behind each run, and the paper's d1, d2, d3.
-    before, after = line[runs[:, 0] - 1], line[runs[:, 1] + 1]
-    flanks = np.stack([before, after], axis=1)
-    d1 = _dist(before, after)
-    d2 = float(_dist(line[:1], before[:1])[0]) if len(runs) else float("nan")
-    d3 = float(_dist(after[-1:], line[-1:])[0]) if len(runs) else float("nan")
-    jump_points = line[jump_idx]
-    return JumpPointSelection(line, runs, flanks, d1, d2, d3, stretches, spans, is_open, jump_points)
+    for x, y in (start, goal):           # the line's cells lie in the box spanned by S and G
+        if not (0 <= x < w and 0 <= y < h):
+            raise ValueError(f"the line from {tuple(start)} to {tuple(goal)} leaves the {w}x{h} map")
+    line = line_cells(start, goal)
+    runs, flanks, d1, d2, d3, stretches, spans, is_open, jump_points = _select(
+        blocked, line, float(threshold))
+    return JumpPointSelection(line, runs, flanks, d1, float(d2), float(d3), stretches, spans, is_open,
+                              jump_points)

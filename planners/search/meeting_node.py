@@ -64,9 +64,15 @@ def find_meeting_node(blocked: np.ndarray, start: tuple[int, int], goal: tuple[i
     mx, my = 0.5 * (sx + gx), 0.5 * (sy + gy)
     h, w = blocked.shape
     # Fig. 4a: the cell(s) containing the midpoint (two or four when it lies on a cell border).
-    xs = np.arange(int(np.floor(mx)), int(np.ceil(mx)) + 1)
-    ys = np.arange(int(np.floor(my)), int(np.ceil(my)) + 1)
-    cand = np.array([(x, y) for y in ys for x in xs if not blocked[y, x]], np.int64).reshape(-1, 2)
+    xs = range(int(np.floor(mx)), int(np.ceil(mx)) + 1)
+    ys = range(int(np.floor(my)), int(np.ceil(my)) + 1)
+    free = [(x, y) for y in ys for x in xs if not blocked[y, x]]
+    if free:
+        # (the common case, in plain Python: the same order as the lexsort below)
+        best = min(free, key=lambda c: (abs(c[0] - sx) + abs(c[1] - sy) + abs(c[0] - gx) + abs(c[1] - gy),
+                                        float(np.hypot(c[0] - mx, c[1] - my)), c[1], c[0]))
+        return MeetingNode((int(best[0]), int(best[1])), (mx, my), 0.0, [0.0], np.array(free, np.int64))
+    cand = np.empty((0, 2), np.int64)
     radii: list[float] = [0.0]
     radius = 0.0
     if len(cand) == 0:
