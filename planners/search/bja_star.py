@@ -63,6 +63,9 @@ DEFAULT_HEURISTIC = "nbh"
 #: Weight w of the base heuristic in the fast mode (the paper's "adaptive weights" are never defined;
 #: 1 = none).
 DEFAULT_WEIGHT = 1.0
+#: Weight λ of the meeting node's guidance: each side's H adds λ times the detour by way of M
+#: (1 = head for M first, the literal reading; 0 = no guidance).
+DEFAULT_MEETING_WEIGHT = 1.0
 #: How the two searches take turns: "strict" (one expansion each) or "cardinality" (the side with
 #: the smaller open list expands next, Pohl 1971).
 DEFAULT_ALTERNATION = "strict"
@@ -74,7 +77,7 @@ H_NBH, H_OCTILE, H_EUCLIDEAN, H_MANHATTAN = 0, 1, 2, 3
 HEURISTICS = {"nbh": H_NBH, "octile": H_OCTILE, "euclidean": H_EUCLIDEAN, "manhattan": H_MANHATTAN}
 MODES = ("fast", "exact")
 OPTIONS = ("jump_points", "bidirectional", "neighbourhood", "mode", "heuristic", "weight", "beta", "epsilon",
-           "d_cap", "jump_threshold", "meeting_step", "alternation")
+           "d_cap", "jump_threshold", "meeting_step", "meeting_weight", "alternation")
 
 _SQRT2 = float(np.sqrt(2.0))
 _SQRT5 = float(np.sqrt(5.0))
@@ -168,7 +171,7 @@ TIE_EPS = 2.0**-30
 def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndarray,
             s: int, goal: int, bidirectional: bool, exact: bool, kind: int,
             ways: np.ndarray, iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray,
-            weight: float, beta: float, dspan: float, alternation: int,
+            weight: float, guide: float, beta: float, dspan: float, alternation: int,
             g: np.ndarray, par: np.ndarray, st: np.ndarray, gen: int,
             kf: np.ndarray, nf: np.ndarray, kb: np.ndarray, nb: np.ndarray):
     """Forward (from S) and, if ``bidirectional``, backward (from G) best-first search on the padded
@@ -256,9 +259,10 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndar
                 meet_v = u
                 break
         elif st[ot + u] == closed and not exact:
-            best = g[u] + g[n + u]         # popped a node the other side has closed: they meet
-            meet_u = u
-            meet_v = u
+            if g[u] + g[n + u] < best:     # popped a node the other side has closed: they meet
+                best = g[u] + g[n + u]
+                meet_u = u
+                meet_v = u
             break
         # this side's base heuristic H, through the meeting node: ways[w] = (target x, y, M x, y,
         # the side's progress at M, H(M, target), root x, y); progress -1: no way-point
@@ -286,6 +290,16 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndar
                             meet_v = u
                     met = True
                     continue
+                if not exact and ng + g[ot + v] < best:
+                    # a link to a node the other side has only opened: not a meeting yet, but the
+                    # cheapest such link joins the path if it beats the meeting's own
+                    best = ng + g[ot + v]
+                    if forward:
+                        meet_u = u
+                        meet_v = v
+                    else:
+                        meet_u = v
+                        meet_v = u
             sm = st[me + v]
             if sm == closed:
                 continue
@@ -306,10 +320,12 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndar
                     hv = 0.5 * (_norm(kind, x - tx, y - ty) - _norm(kind, x - rx, y - ry))
                 else:
                     t = ((x - sx) * lx + (y - sy) * ly) * inv_l2      # foot of n on S→G (Eq. 4)
+                    hv = _norm(kind, x - tx, y - ty)
                     if (t if forward else 1.0 - t) < pm:
-                        hv = weight * (_norm(kind, x - mx, y - my) + rm)    # by way of M
-                    else:
-                        hv = weight * _norm(kind, x - tx, y - ty)
+                        # guided by M: the detour by way of M, h(n, M) + h(M, T) - h(n, T) >= 0,
+                        # added with the weight λ (1: head for M first; 0: straight for T)
+                        hv += guide * (_norm(kind, x - mx, y - my) + rm - hv)
+                    hv *= weight
                     if beta > 0.0:
                         j = 1
                         while j < nseg and ivt[j] <= t:
@@ -444,6 +460,25 @@ def _intervals(s: tuple[int, int], g: tuple[int, int], jumps: list[tuple[int, in
 
 
 # ----------------------------------------------------------------------------- public API
+_CHECKED: dict[tuple, dict[str, Any]] = {}
+
+
+def _checked_options(name: str, options: dict[str, Any]) -> dict[str, Any]:
+    """:func:`_check_options`, remembered for option sets seen before (a query then pays a dict
+    look-up, not the checks). The returned dict is shared: read it, never change it."""
+    try:
+        key = (name, *sorted((k, type(v).__name__, v) for k, v in options.items()))   # True != 1 here
+        hash(key)
+    except TypeError:                                    # an unhashable value: check it every time
+        return _check_options(name, options)
+    opt = _CHECKED.get(key)
+    if opt is None:
+        opt = _check_options(name, options)
+        if len(_CHECKED) < 1024:
+            _CHECKED[key] = opt
+    return opt
+
+
 def _check_options(name: str, options: dict[str, Any]) -> dict[str, Any]:
     unknown = sorted(set(options) - set(OPTIONS))
     if unknown:
@@ -451,7 +486,7 @@ def _check_options(name: str, options: dict[str, Any]) -> dict[str, Any]:
     opt = {"jump_points": True, "bidirectional": True, "neighbourhood": 24, "mode": "fast",
            "heuristic": None, "weight": DEFAULT_WEIGHT, "beta": DEFAULT_BETA, "epsilon": DEFAULT_EPSILON,
            "d_cap": DEFAULT_D_CAP,
-           "jump_threshold": 3, "meeting_step": 10,
+           "jump_threshold": 3, "meeting_step": 10, "meeting_weight": DEFAULT_MEETING_WEIGHT,
            "alternation": DEFAULT_ALTERNATION}
     opt.update(options)
     for key in ("jump_points", "bidirectional"):
@@ -473,11 +508,13 @@ def _check_options(name: str, options: dict[str, Any]) -> dict[str, Any]:
                          f"({sorted(h for h in admissible if h)}), got heuristic={opt['heuristic']!r}")
     if opt["mode"] == "exact" and opt["weight"] != 1.0 and "weight" in options:
         raise ValueError(f"{name}: mode='exact' needs weight=1 (an inflated heuristic is not admissible)")
-    for key in ("weight", "beta", "epsilon", "d_cap"):
+    for key in ("weight", "beta", "epsilon", "d_cap", "meeting_weight"):
         val = opt[key]
         if isinstance(val, bool) or not isinstance(val, (int, float, np.floating, np.integer)) \
                 or not np.isfinite(val) or val < 0:
             raise ValueError(f"{name}: option {key} must be a finite number >= 0, got {val!r}")
+    if not 0 <= opt["meeting_weight"] <= 1:
+        raise ValueError(f"{name}: option meeting_weight must be in [0, 1], got {opt['meeting_weight']!r}")
     if opt["d_cap"] < opt["epsilon"]:
         raise ValueError(f"{name}: option d_cap ({opt['d_cap']}) must be >= epsilon ({opt['epsilon']})")
     return opt
@@ -533,7 +570,7 @@ def _ablation(grid, start, goal, name: str, options: dict[str, Any], **fixed: bo
 
 
 def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, Any]) -> PlanResult:
-    opt = _check_options(name, options)
+    opt = _checked_options(name, options)
     if not isinstance(grid, GridMap):
         grid = GridMap.from_array(grid)
     s = grid.check_cell(start, "start")
@@ -592,8 +629,8 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
         cost, expanded, generated, meet_u, meet_v = _search(
             masks, ws.n, ws.wp, state.offs, _COSTS_24, ws.index(s), ws.index(g), bidirectional,
             exact, kind, ways, iv, ivt, iveps,
-            weight, beta, float(opt["d_cap"]) - float(opt["epsilon"]), ALTERNATIONS.index(opt["alternation"]),
-            buf.g, buf.parent, buf.stamp, gen, kf, nf, kb, nb)
+            weight, float(opt["meeting_weight"]), beta, float(opt["d_cap"]) - float(opt["epsilon"]),
+            ALTERNATIONS.index(opt["alternation"]), buf.g, buf.parent, buf.stamp, gen, kf, nf, kb, nb)
         path = _join(ws, buf.parent, meet_u, meet_v, bidirectional) if meet_u >= 0 else None
     dt = time.perf_counter() - t0
     if path is None:
