@@ -408,29 +408,24 @@ def _state(grid: GridMap) -> _GridState:
 
 
 # ----------------------------------------------------------------------------- way-points
-def _waypoints(points: list[tuple[int, int]], progress: list[float],
-               kind: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Way-points of one side (root first, target last; repeats dropped), their progress from that
-    side, and the H-cost from each way-point to the target along the way-points."""
-    keep = [0] + [i for i in range(1, len(points)) if points[i] != points[i - 1]]
-    if len(keep) == 1:
-        keep.append(0)
-    pts = [points[i] for i in keep]
-    rem = [0.0] * len(pts)
-    for i in range(len(pts) - 2, -1, -1):
-        rem[i] = rem[i + 1] + _norm(kind, float(pts[i][0] - pts[i + 1][0]), float(pts[i][1] - pts[i + 1][1]))
-    return (np.array(pts, np.float64), np.array([progress[i] for i in keep], np.float64),
-            np.array(rem, np.float64))
-
-
-def _side_ways(wp: np.ndarray, prog: np.ndarray, rem: np.ndarray) -> list[float]:
-    """One side's row of the kernel's ``ways``: target (padded), meeting node (padded), the side's
-    progress at M and H(M, target) — or progress -1 when the side heads straight for its target."""
-    tx, ty = wp[-1] + PAD
-    rx, ry = wp[0] + PAD
-    if len(wp) < 3:
-        return [tx, ty, 0.0, 0.0, -1.0, 0.0, rx, ry]
-    return [tx, ty, wp[1, 0] + PAD, wp[1, 1] + PAD, prog[1], rem[1], rx, ry]
+def _guidance(s: tuple[int, int], g: tuple[int, int], meeting: tuple[int, int] | None,
+              kind: int) -> tuple[list[list[float]], list[list[tuple[int, int]]]]:
+    """Each side's base-heuristic way-points (root, M, target — or root, target without M), and its
+    row of the kernel's ``ways`` (padded coordinates): target, M, the side's progress at M (``t``
+    on S→G forward, ``1 - t`` backward; -1 without M), H(M, target), root. Plain Python: a few
+    floats."""
+    rows, sides = [], []
+    t_m = _progress([meeting], s, g)[0] if meeting is not None else 0.0
+    for root, target, p_m in ((s, g, t_m), (g, s, 1.0 - t_m)):
+        tx, ty, rx, ry = target[0] + PAD, target[1] + PAD, root[0] + PAD, root[1] + PAD
+        if meeting is None or meeting == root or meeting == target:
+            sides.append([root, target])
+            rows.append([tx, ty, 0.0, 0.0, -1.0, 0.0, rx, ry])
+            continue
+        sides.append([root, meeting, target])
+        rem = _norm(kind, float(meeting[0] - target[0]), float(meeting[1] - target[1]))
+        rows.append([tx, ty, meeting[0] + PAD, meeting[1] + PAD, p_m, rem, rx, ry])
+    return rows, sides
 
 
 def _progress(cells, start: tuple[int, int], goal: tuple[int, int]) -> list[float]:
@@ -605,22 +600,19 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
         info.update(cost=0.0, intervals={"forward": np.array([s], np.int64)}, meet=(s, s))
         return PlanResult(True, np.array([s], np.int64), 1, 1, time.perf_counter() - t0, "ok", name, info)
     # §2.1.4 the base heuristic H leads each side to its target through the meeting node
-    fpts = [s, meeting.cell, g] if bidirectional and not exact else [s, g]
-    bpts = fpts[::-1]
-    wpf, progf, remf = _waypoints(fpts, _progress(fpts, s, g), kind)
-    wpb, progb, remb = _waypoints(bpts, [1.0 - t for t in _progress(bpts, s, g)], kind)
+    rows, (fpts, bpts) = _guidance(s, g, meeting.cell if bidirectional and not exact else None, kind)
     # ... and the piecewise intervals (S, J1, ..., Jk, G) carry the penalty term, each with its band
     iv, ivt, iveps = _intervals(s, g, jumps, selection, float(opt["epsilon"]))
     info["intervals"] = {"points": iv.astype(np.int64), "epsilon": iveps,
-                         "heuristic_forward": wpf.astype(np.int64)}
+                         "heuristic_forward": np.array(fpts, np.int64)}
     if bidirectional:
-        info["intervals"]["heuristic_backward"] = wpb.astype(np.int64)
+        info["intervals"]["heuristic_backward"] = np.array(bpts, np.int64)
     # §2.1.1 move legality (cached per grid); the search runs on the workspace's padded flat grid,
     # so every point it measures against is shifted by the padding
     state = _state(grid)
     ws = state.ws
     masks = state.masks(nbh)
-    ways = np.array([_side_ways(wpf, progf, remf), _side_ways(wpb, progb, remb)])
+    ways = np.array(rows)
     iv += PAD
     with ws.lock:
         buf = state.buffers
@@ -636,6 +628,7 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     if path is None:
         return PlanResult.failure(f"no path from {s} to {g}: the goal is not reachable", method=name,
                                   expanded=int(expanded), generated=int(generated), time_s=dt, info=info)
-    mu, mv = ws.cells(np.array([meet_u, meet_v])).tolist()
-    info.update(cost=float(cost), meet=(tuple(mu), tuple(mv)))
+    wp = ws.wp
+    info.update(cost=float(cost), meet=((meet_u % wp - PAD, meet_u // wp - PAD), (meet_v % wp - PAD,
+                                                                                   meet_v // wp - PAD)))
     return PlanResult(True, path, int(expanded), int(generated), dt, "ok", name, info)
