@@ -77,7 +77,7 @@ H_NBH, H_OCTILE, H_EUCLIDEAN, H_MANHATTAN = 0, 1, 2, 3
 HEURISTICS = {"nbh": H_NBH, "octile": H_OCTILE, "euclidean": H_EUCLIDEAN, "manhattan": H_MANHATTAN}
 MODES = ("fast", "exact")
 OPTIONS = ("jump_points", "bidirectional", "neighbourhood", "mode", "heuristic", "weight", "beta", "epsilon",
-           "d_cap", "jump_threshold", "meeting_step", "meeting_weight", "alternation")
+           "d_cap", "jump_threshold", "meeting_step", "meeting_weight", "alternation", "double_moves")
 
 _SQRT2 = float(np.sqrt(2.0))
 _SQRT5 = float(np.sqrt(5.0))
@@ -96,6 +96,12 @@ def _move_cells(moves: np.ndarray) -> list[np.ndarray]:
 
 _MOVE_CELLS_24 = _move_cells(MOVES_24)
 _COSTS_24 = move_costs(MOVES_24)                  # Euclidean length of each move
+#: bits of the "double" moves (±2, 0), (0, ±2), (±2, ±2): each is two inner moves of the same
+#: direction, and where it is legal (open area, both halves free) so are its two halves at the same
+#: total cost — it never shortens a path, it only skips a node, at the price of one more relaxation
+#: per open-area expansion. The search drops them unless ``double_moves=True``; costs are unchanged.
+DOUBLE_MOVES = np.uint32(sum(1 << k for k, (dx, dy) in enumerate(MOVES_24.tolist())
+                             if max(abs(dx), abs(dy)) == 2 and dx % 2 == 0 and dy % 2 == 0))
 
 
 def move_masks(blocked: np.ndarray, neighbourhood: int = 24) -> np.ndarray:
@@ -371,23 +377,27 @@ class _GridState:
         self.offs = (MOVES_24[:, 1] * ws.wp + MOVES_24[:, 0]).astype(np.int64)   # flat move offsets
         self.buffers = SearchSide(2 * ws.n)
         self.back_heap = heap4_new(16)
-        self._masks: dict[int, np.ndarray] = {}
+        self._masks: dict[tuple[int, bool], np.ndarray] = {}
 
-    def masks(self, neighbourhood: int) -> np.ndarray:
+    def masks(self, neighbourhood: int, double_moves: bool) -> np.ndarray:
         """Forward then backward legality masks (``2n`` entries): forward bit k of u =
         :func:`move_masks` (move k from u legal); backward bit k of u = move k into u legal (forward
-        bit k of ``u - offs[k]``). Padding cells have no legal move."""
-        if neighbourhood not in self._masks:
+        bit k of ``u - offs[k]``). Padding cells have no legal move. Without ``double_moves`` the
+        bits of the moves (±2, 0), (0, ±2), (±2, ±2) are cleared (see :data:`DOUBLE_MOVES`)."""
+        key = (neighbourhood, bool(double_moves))
+        if key not in self._masks:
             grid, ws = self.grid(), self.ws
             h, w = grid.height, grid.width
             fwd = np.zeros((ws.hp, ws.wp), np.uint32)
             fwd[PAD:PAD + h, PAD:PAD + w] = move_masks(grid.blocked, neighbourhood).reshape(h, w)
+            if not double_moves:
+                fwd &= ~DOUBLE_MOVES
             bwd = np.zeros_like(fwd)
             for k, (dx, dy) in enumerate(MOVES_24.tolist()[:neighbourhood]):
                 src = fwd[PAD - dy:PAD - dy + h, PAD - dx:PAD - dx + w]       # the move's sources
                 bwd[PAD:PAD + h, PAD:PAD + w] |= src & np.uint32(1 << k)
-            self._masks[neighbourhood] = np.concatenate([fwd.ravel(), bwd.ravel()])
-        return self._masks[neighbourhood]
+            self._masks[key] = np.concatenate([fwd.ravel(), bwd.ravel()])
+        return self._masks[key]
 
     def heaps(self, moves: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Forward and backward open lists, each with room for ``moves × n + 1`` entries."""
@@ -482,9 +492,9 @@ def _check_options(name: str, options: dict[str, Any]) -> dict[str, Any]:
            "heuristic": None, "weight": DEFAULT_WEIGHT, "beta": DEFAULT_BETA, "epsilon": DEFAULT_EPSILON,
            "d_cap": DEFAULT_D_CAP,
            "jump_threshold": 3, "meeting_step": 10, "meeting_weight": DEFAULT_MEETING_WEIGHT,
-           "alternation": DEFAULT_ALTERNATION}
+           "alternation": DEFAULT_ALTERNATION, "double_moves": False}
     opt.update(options)
-    for key in ("jump_points", "bidirectional"):
+    for key in ("jump_points", "bidirectional", "double_moves"):
         if not isinstance(opt[key], (bool, np.bool_)):
             raise ValueError(f"{name}: option {key} must be True or False, got {opt[key]!r}")
     if opt["neighbourhood"] not in (8, 24) or isinstance(opt["neighbourhood"], bool):
@@ -611,7 +621,7 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     # so every point it measures against is shifted by the padding
     state = _state(grid)
     ws = state.ws
-    masks = state.masks(nbh)
+    masks = state.masks(nbh, opt["double_moves"])
     ways = np.array(rows)
     iv += PAD
     with ws.lock:
