@@ -33,6 +33,8 @@ CONFIGS = {
     "bja_star_1": ("bja_star_1", {}),
     "bja_star_2": ("bja_star_2", {}),
     "bja_star_exact": ("bja_star", {"mode": "exact"}),
+    # the literal reading: no weight, β = 0.5, the sides head for the meeting node first (λ = 1)
+    "bja_star_literal": ("bja_star", {"weight": 1.0, "beta": 0.5, "meeting_weight": 1.0}),
 }
 
 
@@ -52,7 +54,7 @@ def run_map(name: str, count: int, configs: dict, extra: dict, repeat: int = 3) 
     for label, (method, opts) in configs.items():
         times, nodes, ratio, turns, fails = [], [], [], [], 0
         for sc in scen:
-            over = {} if "mode" in opts else extra.get(method, {})     # overrides: fast mode only
+            over = {} if len(opts) else extra.get(method, {})     # overrides: default configurations only
             runs = [plan(grid, sc.start, sc.goal, method=method, **opts, **over) for _ in range(repeat)]
             r = runs[0]
             if not r.success:

@@ -91,13 +91,16 @@ def oracle_cases():
 
 
 # ----------------------------------------------------------------------------- exact = oracle
-@pytest.mark.parametrize("bidirectional", [True, False])
-@pytest.mark.parametrize("jump_points", [True, False])
-def test_exact_mode_equals_independent_dijkstra_oracle(oracle_cases, bidirectional, jump_points):
+@pytest.mark.parametrize("bidirectional, jump_points, double_moves",
+                         [(True, True, False), (True, False, False), (False, True, False),
+                          (False, False, False), (True, True, True), (False, True, True)])
+def test_exact_mode_equals_independent_dijkstra_oracle(oracle_cases, bidirectional, jump_points,
+                                                       double_moves):
+    """The oracle has all 24 moves: dropping the double moves (the default) must not change a cost."""
     reachable = 0
     for blocked, s, g, nbh, dist in oracle_cases:
         r = bja_star(GridMap.from_array(blocked), s, g, mode="exact", neighbourhood=nbh,
-                     bidirectional=bidirectional, jump_points=jump_points)
+                     bidirectional=bidirectional, jump_points=jump_points, double_moves=double_moves)
         if np.isinf(dist):
             assert not r.success and "not reachable" in r.reason
             continue
@@ -366,11 +369,31 @@ def test_start_equals_goal_and_plan_entry_point():
     ({"mode": "exact", "weight": 2.0}, "weight"),
     ({"bidirectional": "yes"}, "bidirectional"),
     ({"alternation": "random"}, "alternation"),
+    ({"meeting_weight": 1.5}, "meeting_weight"),
+    ({"meeting_weight": "strong"}, "meeting_weight"),
+    ({"double_moves": 1}, "double_moves"),
+    ({"weight": True}, "weight"),
 ])
 def test_bad_options_raise_value_error(options, match):
     grid = GridMap.from_array(np.zeros((6, 6), bool))
     with pytest.raises(ValueError, match=match):
         bja_star(grid, (0, 0), (5, 5), **options)
+
+
+def test_remembered_options_still_reject_a_bool_for_a_number():
+    grid = GridMap.from_array(np.zeros((8, 8), bool))
+    assert bja_star(grid, (0, 0), (7, 7), weight=1).success       # remembered as valid ...
+    with pytest.raises(ValueError, match="weight"):
+        bja_star(grid, (0, 0), (7, 7), weight=True)              # ... True == 1 must not hit it
+
+
+def test_double_moves_switch_changes_the_path_not_its_cost():
+    grid = GridMap.from_array(np.zeros((30, 30), bool))
+    with_double = bja_star(grid, (2, 15), (27, 15), mode="exact", double_moves=True)
+    without = bja_star(grid, (2, 15), (27, 15), mode="exact")
+    assert with_double.length == pytest.approx(without.length, abs=1e-9) == 25.0
+    assert (np.abs(np.diff(with_double.path, axis=0)) == [2, 0]).all(axis=1).any()
+    assert not any((abs(dx), abs(dy)) in {(2, 0), (0, 2), (2, 2)} for dx, dy in np.diff(without.path, axis=0))
 
 
 def test_ablations_refuse_to_undo_their_configuration():

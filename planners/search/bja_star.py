@@ -53,7 +53,7 @@ from planners.search.workspace import PAD, SearchSide, Workspace, workspace
 
 # ----------------------------------------------------------------------------- options
 #: Penalty factor β of Eq. 5 (chosen by measurement, see README "BJA*").
-DEFAULT_BETA = 0.5
+DEFAULT_BETA = 0.1
 #: Safety band ε of Eq. 5 in cells: no penalty while the node is within ε of its interval's segment.
 DEFAULT_EPSILON = 2.0
 #: The penalty stops growing beyond this distance (cells), keeping C_i bounded.
@@ -62,10 +62,10 @@ DEFAULT_D_CAP = 6.0
 DEFAULT_HEURISTIC = "nbh"
 #: Weight w of the base heuristic in the fast mode (the paper's "adaptive weights" are never defined;
 #: 1 = none).
-DEFAULT_WEIGHT = 1.0
+DEFAULT_WEIGHT = 1.1
 #: Weight λ of the meeting node's guidance: each side's H adds λ times the detour by way of M
 #: (1 = head for M first, the literal reading; 0 = no guidance).
-DEFAULT_MEETING_WEIGHT = 1.0
+DEFAULT_MEETING_WEIGHT = 0.0
 #: How the two searches take turns: "strict" (one expansion each) or "cardinality" (the side with
 #: the smaller open list expands next, Pohl 1971).
 DEFAULT_ALTERNATION = "strict"
@@ -99,7 +99,8 @@ _COSTS_24 = move_costs(MOVES_24)                  # Euclidean length of each mov
 #: bits of the "double" moves (±2, 0), (0, ±2), (±2, ±2): each is two inner moves of the same
 #: direction, and where it is legal (open area, both halves free) so are its two halves at the same
 #: total cost — it never shortens a path, it only skips a node, at the price of one more relaxation
-#: per open-area expansion. The search drops them unless ``double_moves=True``; costs are unchanged.
+#: per open-area expansion. ``double_moves=False`` drops them (costs unchanged, ~15 % less time per
+#: expansion, but more expansions: on the 50 longest arena scenarios 0.95x A*'s nodes against 0.70x).
 DOUBLE_MOVES = np.uint32(sum(1 << k for k, (dx, dy) in enumerate(MOVES_24.tolist())
                              if max(abs(dx), abs(dy)) == 2 and dx % 2 == 0 and dy % 2 == 0))
 
@@ -492,7 +493,7 @@ def _check_options(name: str, options: dict[str, Any]) -> dict[str, Any]:
            "heuristic": None, "weight": DEFAULT_WEIGHT, "beta": DEFAULT_BETA, "epsilon": DEFAULT_EPSILON,
            "d_cap": DEFAULT_D_CAP,
            "jump_threshold": 3, "meeting_step": 10, "meeting_weight": DEFAULT_MEETING_WEIGHT,
-           "alternation": DEFAULT_ALTERNATION, "double_moves": False}
+           "alternation": DEFAULT_ALTERNATION, "double_moves": True}
     opt.update(options)
     for key in ("jump_points", "bidirectional", "double_moves"):
         if not isinstance(opt[key], (bool, np.bool_)):
