@@ -96,7 +96,7 @@ def oracle_cases():
                           (False, False, False), (True, True, True), (False, True, True)])
 def test_exact_mode_equals_independent_dijkstra_oracle(oracle_cases, bidirectional, jump_points,
                                                        double_moves):
-    """The oracle has all 24 moves: dropping the double moves (the default) must not change a cost."""
+    """The oracle has all 24 moves: dropping the double moves must not change a cost."""
     reachable = 0
     for blocked, s, g, nbh, dist in oracle_cases:
         r = bja_star(GridMap.from_array(blocked), s, g, mode="exact", neighbourhood=nbh,
@@ -390,7 +390,7 @@ def test_remembered_options_still_reject_a_bool_for_a_number():
 def test_double_moves_switch_changes_the_path_not_its_cost():
     grid = GridMap.from_array(np.zeros((30, 30), bool))
     with_double = bja_star(grid, (2, 15), (27, 15), mode="exact", double_moves=True)
-    without = bja_star(grid, (2, 15), (27, 15), mode="exact")
+    without = bja_star(grid, (2, 15), (27, 15), mode="exact", double_moves=False)
     assert with_double.length == pytest.approx(without.length, abs=1e-9) == 25.0
     assert (np.abs(np.diff(with_double.path, axis=0)) == [2, 0]).all(axis=1).any()
     assert not any((abs(dx), abs(dy)) in {(2, 0), (0, 2), (2, 2)} for dx, dy in np.diff(without.path, axis=0))
