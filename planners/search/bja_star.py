@@ -63,6 +63,8 @@ DEFAULT_HEURISTIC = "nbh"
 #: Weight w of the base heuristic in the fast mode (the paper's "adaptive weights" are never defined;
 #: 1 = none).
 DEFAULT_WEIGHT = 1.1
+#: Weight in the intervals where S→G crosses an obstacle (None: ``weight`` everywhere).
+DEFAULT_DENSE_WEIGHT: float | None = None
 #: Weight λ of the meeting node's guidance: each side's H adds λ times the detour by way of M
 #: (1 = head for M first, the literal reading; 0 = no guidance).
 DEFAULT_MEETING_WEIGHT = 0.0
@@ -76,8 +78,9 @@ H_NBH, H_OCTILE, H_EUCLIDEAN, H_MANHATTAN = 0, 1, 2, 3
 #: norm for 24): admissible and consistent. ``manhattan`` is the paper's Eq. 2, ``euclidean`` Eq. 3.
 HEURISTICS = {"nbh": H_NBH, "octile": H_OCTILE, "euclidean": H_EUCLIDEAN, "manhattan": H_MANHATTAN}
 MODES = ("fast", "exact")
-OPTIONS = ("jump_points", "bidirectional", "neighbourhood", "mode", "heuristic", "weight", "beta", "epsilon",
-           "d_cap", "jump_threshold", "meeting_step", "meeting_weight", "alternation", "double_moves")
+OPTIONS = ("jump_points", "bidirectional", "neighbourhood", "mode", "heuristic", "weight", "dense_weight",
+           "beta", "epsilon", "d_cap", "jump_threshold", "meeting_step", "meeting_weight", "alternation",
+           "double_moves")
 
 _SQRT2 = float(np.sqrt(2.0))
 _SQRT5 = float(np.sqrt(5.0))
@@ -177,8 +180,8 @@ TIE_EPS = 2.0**-30
 @njit(cache=True)
 def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndarray,
             s: int, goal: int, bidirectional: bool, exact: bool, kind: int,
-            ways: np.ndarray, iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray,
-            weight: float, guide: float, beta: float, dspan: float, alternation: int,
+            ways: np.ndarray, iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray, ivw: np.ndarray,
+            guide: float, beta: float, dspan: float, alternation: int,
             g: np.ndarray, par: np.ndarray, st: np.ndarray, gen: int,
             kf: np.ndarray, nf: np.ndarray, kb: np.ndarray, nb: np.ndarray):
     """Forward (from S) and, if ``bidirectional``, backward (from G) best-first search on the padded
@@ -332,11 +335,11 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndar
                         # guided by M: the detour by way of M, h(n, M) + h(M, T) - h(n, T) >= 0,
                         # added with the weight λ (1: head for M first; 0: straight for T)
                         hv += guide * (_norm(kind, x - mx, y - my) + rm - hv)
-                    hv *= weight
+                    j = 1
+                    while j < nseg and ivt[j] <= t:
+                        j += 1                                     # the interval i of n
+                    hv *= ivw[j - 1]                               # the interval's adaptive weight
                     if beta > 0.0:
-                        j = 1
-                        while j < nseg and ivt[j] <= t:
-                            j += 1                                 # the interval i of n
                         d = _segment_distance(x, y, iv[j - 1, 0], iv[j - 1, 1], iv[j, 0], iv[j, 1])
                         eps = iveps[j - 1]
                         if d - eps >= dspan:
@@ -493,7 +496,8 @@ def _check_options(name: str, options: dict[str, Any]) -> dict[str, Any]:
            "heuristic": None, "weight": DEFAULT_WEIGHT, "beta": DEFAULT_BETA, "epsilon": DEFAULT_EPSILON,
            "d_cap": DEFAULT_D_CAP,
            "jump_threshold": 3, "meeting_step": 10, "meeting_weight": DEFAULT_MEETING_WEIGHT,
-           "alternation": DEFAULT_ALTERNATION, "double_moves": True}
+           "alternation": DEFAULT_ALTERNATION, "double_moves": True,
+           "dense_weight": DEFAULT_DENSE_WEIGHT}
     opt.update(options)
     for key in ("jump_points", "bidirectional", "double_moves"):
         if not isinstance(opt[key], (bool, np.bool_)):
@@ -514,7 +518,11 @@ def _check_options(name: str, options: dict[str, Any]) -> dict[str, Any]:
                          f"({sorted(h for h in admissible if h)}), got heuristic={opt['heuristic']!r}")
     if opt["mode"] == "exact" and opt["weight"] != 1.0 and "weight" in options:
         raise ValueError(f"{name}: mode='exact' needs weight=1 (an inflated heuristic is not admissible)")
-    for key in ("weight", "beta", "epsilon", "d_cap", "meeting_weight"):
+    if opt["mode"] == "exact" and opt["dense_weight"] not in (None, 1, 1.0) and "dense_weight" in options:
+        raise ValueError(f"{name}: mode='exact' needs dense_weight=1 (an inflated heuristic is not "
+                         "admissible)")
+    for key in ("weight", "beta", "epsilon", "d_cap", "meeting_weight") + (
+            ("dense_weight",) if opt["dense_weight"] is not None else ()):
         val = opt[key]
         if isinstance(val, bool) or not isinstance(val, (int, float, np.floating, np.integer)) \
                 or not np.isfinite(val) or val < 0:
@@ -624,6 +632,10 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     ws = state.ws
     masks = state.masks(nbh, opt["double_moves"])
     ways = np.array(rows)
+    # the adaptive weights: `weight` where the interval's stretch of S→G is free, `dense_weight`
+    # where the line crosses an obstacle inside it (its band was widened)
+    dense = weight if opt["dense_weight"] is None or exact else float(opt["dense_weight"])
+    ivw = np.where(iveps > float(opt["epsilon"]), dense, weight)
     iv += PAD
     with ws.lock:
         buf = state.buffers
@@ -631,8 +643,8 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
         kf, nf, kb, nb = state.heaps(nbh)
         cost, expanded, generated, meet_u, meet_v = _search(
             masks, ws.n, ws.wp, state.offs, _COSTS_24, ws.index(s), ws.index(g), bidirectional,
-            exact, kind, ways, iv, ivt, iveps,
-            weight, float(opt["meeting_weight"]), beta, float(opt["d_cap"]) - float(opt["epsilon"]),
+            exact, kind, ways, iv, ivt, iveps, ivw, float(opt["meeting_weight"]), beta,
+            float(opt["d_cap"]) - float(opt["epsilon"]),
             ALTERNATIONS.index(opt["alternation"]), buf.g, buf.parent, buf.stamp, gen, kf, nf, kb, nb)
         path = _join(ws, buf.parent, meet_u, meet_v, bidirectional) if meet_u >= 0 else None
     dt = time.perf_counter() - t0
