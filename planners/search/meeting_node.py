@@ -19,6 +19,7 @@ Euclidean distance to the midpoint and then by cell index.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -70,7 +71,7 @@ def find_meeting_node(blocked: np.ndarray, start: tuple[int, int], goal: tuple[i
     if free:
         # (the common case, in plain Python: the same order as the lexsort below)
         best = min(free, key=lambda c: (abs(c[0] - sx) + abs(c[1] - sy) + abs(c[0] - gx) + abs(c[1] - gy),
-                                        float(np.hypot(c[0] - mx, c[1] - my)), c[1], c[0]))
+                                        math.hypot(c[0] - mx, c[1] - my), c[1], c[0]))
         return MeetingNode((int(best[0]), int(best[1])), (mx, my), 0.0, [0.0], np.array(free, np.int64))
     cand = np.empty((0, 2), np.int64)
     radii: list[float] = [0.0]
