@@ -5,6 +5,8 @@ Pure numpy/numba: nothing here imports gymnasium or pymunk.
 """
 
 from planners.api import METHODS, get_planner, plan
+from planners.dwa import ClassicDWA, ClassicDWAConfig, ImprovedDWA, ImprovedDWAConfig
+from planners.fusion import BJADWAPlanner, FusionConfig
 from planners.geometry import count_turns, path_length, segment_is_free, supercover, validate_path
 from planners.grid import GridMap
 from planners.movingai import Scenario, load_scenarios, map_for_scenario, read_map
@@ -14,6 +16,12 @@ from planners.smoothing import SmoothingResult, smooth_path
 from planners.vehicle import VehicleParams
 
 __all__ = [
+    "BJADWAPlanner",
+    "ClassicDWA",
+    "ClassicDWAConfig",
+    "FusionConfig",
+    "ImprovedDWA",
+    "ImprovedDWAConfig",
     "METHODS",
     "MovingObstacles",
     "GridMap",

@@ -1,0 +1,155 @@
+"""BJADWAPlanner (BJA* + post-processing + improved DWA) and the standalone simulation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planners import BJADWAPlanner, FusionConfig, GridMap, VehicleParams
+from planners.dwa import static_distance
+from planners.fusion import resample_polyline
+from planners.simulation import MovingDiscs, simulate
+
+VEH = VehicleParams()
+
+
+def crossing_grid() -> GridMap:
+    """A 20 m x 20 m block map: an east-west road (y in [9, 11]) and a north-south side street."""
+    b = np.ones((40, 40), bool)
+    b[18:22, :] = False
+    b[:, 11:15] = False
+    return GridMap(b, 0.5)
+
+
+def block_grid() -> GridMap:
+    text = """
+    ....................
+    ....................
+    ..###.....###.......
+    ..###.....###..###..
+    ..........###..###..
+    ....................
+    .....####...........
+    .....####.....##....
+    ..............##....
+    ..##..........##....
+    ..##....###.........
+    ........###.........
+    ....................
+    .............####...
+    ..####.......####...
+    ..####..............
+    ....................
+    .........###........
+    .........###........
+    ....................
+    """
+    return GridMap.from_ascii("\n".join(ln.strip() for ln in text.strip().splitlines()), 1.0)
+
+
+def test_config_errors():
+    with pytest.raises(ValueError, match="global_method"):
+        FusionConfig(global_method="dfs")
+    with pytest.raises(ValueError, match="replan_deviation"):
+        FusionConfig(replan_deviation=0.0)
+    with pytest.raises(ValueError, match="GridMap"):
+        BJADWAPlanner(np.zeros((3, 3)))
+
+
+def test_reference_path_is_bja_star_post_processed_and_clear():
+    grid = block_grid()
+    planner = BJADWAPlanner(grid, VEH)
+    start, goal = np.array([0.5, 0.5]), np.array([19.5, 19.5])
+    path = planner.plan_reference(start, goal)
+    assert path is not None
+    assert np.allclose(path[0], start) and np.allclose(path[-1], goal)
+    assert np.hypot(*np.diff(path, axis=0).T).max() <= 0.5 * grid.resolution + 1e-9
+    for p in path:
+        d, _ = static_distance(grid.blocked, 1.0, grid.clearance, p[0], p[1], 1.0)
+        assert d > 0.0
+
+
+def test_reset_before_step_is_required():
+    with pytest.raises(ValueError, match="reset"):
+        BJADWAPlanner(block_grid(), VEH).step(np.zeros(5))
+
+
+def test_resample_polyline_spacing():
+    pts = resample_polyline(np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 1.0]]), 0.25)
+    assert np.hypot(*np.diff(pts, axis=0).T).max() <= 0.25 + 1e-12
+    assert np.allclose(pts[-1], [3.0, 1.0])
+
+
+def test_drives_round_a_corner_to_the_goal():
+    grid = crossing_grid()
+    res = simulate(grid, [0.75, 10.0, 0.0], [6.5, 19.0], planner=BJADWAPlanner(grid, VEH), max_time=60.0)
+    assert res.success and res.collision == "none"
+    assert res.states[:, 3].max() <= VEH.max_speed + 1e-12
+    assert res.time_to_goal < 30.0
+
+
+def test_classic_baseline_stays_collision_free():
+    """A* + classic DWA (the paper's baseline) may stall in the corner — DWA's local minimum, which
+    the improved evaluation function is meant to avoid — but never hits anything."""
+    grid = crossing_grid()
+    res = simulate(grid, [0.75, 10.0, 0.0], [6.5, 19.0], planner=BJADWAPlanner.classic(grid, VEH),
+                   max_time=30.0)
+    assert res.collision == "none"
+
+
+def test_stops_for_a_mover_on_the_path_then_proceeds():
+    """A wide mover crosses the road on the car's path: the car comes (almost) to a stop before it,
+    waits, and drives on to the goal once the mover has passed (the paper's oncoming-car behaviour)."""
+    grid = crossing_grid()
+    mover = MovingDiscs([[6.5, 7.5]], [[0.0, 0.4]], [0.6])
+    res = simulate(grid, [0.75, 10.0, 0.0], [19.0, 10.0], mover, max_time=60.0)
+    v = res.states[:, 3]
+    moving = int(np.argmax(v > 0.5))
+    slowest = moving + int(np.argmin(v[moving:]))
+    assert v[slowest] < 0.1
+    assert res.states[slowest, 0] < 6.5 - 0.6 - 0.35          # it waited before the mover's track
+    assert res.success and res.collision == "none"
+    gaps = np.hypot(*(res.states[:, :2] - res.mover_positions[:, 0]).T)
+    assert gaps.min() > 0.6 + 0.2
+
+
+def test_simulation_detects_collisions_exactly():
+    grid = crossing_grid()
+    # a planner that never brakes: drive straight into the mover parked on the road
+    class Blind:
+        vehicle = VEH
+        replans = 0
+        reference_path = np.zeros((2, 2))
+
+        def reset(self, state, goal):
+            pass
+
+        def step(self, state, movers):
+            from planners.fusion import FusionStep
+
+            return FusionStep((1.0, 0.0), None, np.zeros(2), 0.0, 0.0)
+
+    mover = MovingDiscs([[5.0, 10.0]], [[0.0, 0.0]], [0.3])
+    res = simulate(grid, [1.0, 10.0, 0.0], [19.0, 10.0], mover, planner=Blind(), max_time=20.0)
+    assert res.collision == "moving" and res.collision_ego_moving and not res.success
+    front_at_hit = res.states[-1, 0] + 0.5 * VEH.length
+    assert 5.0 - 0.3 <= front_at_hit <= 5.0 - 0.3 + VEH.max_speed * 0.1 + 1e-9
+
+
+def test_simulation_is_deterministic():
+    grid = block_grid()
+    rng = np.random.default_rng(0)
+
+    def run():
+        mv = MovingDiscs(rng_pos.copy(), rng_vel.copy(), np.full(4, 0.3))
+        return simulate(grid, [0.5, 0.5, 0.0], [19.5, 19.5], mv, max_time=40.0)
+
+    rng_pos = np.array([[5.5, 5.5], [12.5, 12.5], [16.5, 8.5], [8.5, 15.5]])
+    rng_vel = rng.uniform(-0.4, 0.4, (4, 2))
+    a, b = run(), run()
+    assert np.array_equal(a.states, b.states) and a.success == b.success
+
+
+def test_bad_start_is_an_error():
+    with pytest.raises(ValueError, match="start"):
+        simulate(block_grid(), [2.5, 2.5, 0.0], [19.5, 19.5])
