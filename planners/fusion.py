@@ -44,7 +44,8 @@ class FusionConfig:
     ``lookahead`` (m): the DWA's local goal lies this far beyond the reach of its rollouts
     (``horizon × max_speed``) along the path; ``replan_deviation`` (m); ``blocked_timeout`` (s);
     ``blocker_range`` (m): movers this close to the car are marked when replanning around a blocker;
-    ``goal_tolerance`` (m): the car stops within this distance of the goal.
+    ``goal_tolerance`` (m): the car stops within this distance of the goal; ``relax_clearance`` (m):
+    the reference path is relaxed away from obstacles closer than this (:func:`relax_path`; 0 = off).
 
     Gap acceptance (``conflict_check``): the path ahead (``conflict_distance`` m) is checked against
     the movers' constant-velocity predictions (``conflict_horizon`` s): a path point is in conflict
@@ -72,6 +73,7 @@ class FusionConfig:
     conflict_time_buffer: float = 1.0
     stop_buffer: float = 0.3
     conflict_replan_interval: float = 1.0
+    relax_clearance: float = 1.0
 
     def __post_init__(self) -> None:
         if self.global_method not in METHODS:
@@ -102,6 +104,44 @@ class FusionStep:
     replanned: str = ""
     done: bool = False
     plan_ms: float = 0.0
+
+
+def relax_path(grid: GridMap, path: np.ndarray, clearance: float, iterations: int = 40,
+               push: float = 0.3, smooth: float = 0.25) -> np.ndarray:
+    """Elastic-band relaxation (Quinlan & Khatib 1993) of a dense reference path: points closer than
+    ``clearance`` m to an obstacle are pushed up the distance transform's gradient, a smoothing term
+    keeps the band taut, the end points stay. A point is moved only where the move keeps it at least
+    as clear as before, so the relaxed path is never closer to obstacles than the original."""
+    pts = np.array(path, dtype=np.float64)
+    if len(pts) < 3:
+        return pts
+    res = grid.resolution
+    # boundary distance (m) of every cell centre ≈ centre distance − half a cell; its gradient
+    field = np.maximum(grid.clearance - 0.5 * res, 0.0)
+    gy, gx = np.gradient(field, res)
+    h, w = field.shape
+
+    def sample(arr: np.ndarray, q: np.ndarray) -> np.ndarray:
+        fx = np.clip(q[:, 0] / res - 0.5, 0.0, w - 1.0)
+        fy = np.clip(q[:, 1] / res - 0.5, 0.0, h - 1.0)
+        ix = np.minimum(fx.astype(np.int64), max(w - 2, 0))
+        iy = np.minimum(fy.astype(np.int64), max(h - 2, 0))
+        ux, uy = fx - ix, fy - iy
+        jx, jy = np.minimum(ix + 1, w - 1), np.minimum(iy + 1, h - 1)
+        return ((1 - uy) * ((1 - ux) * arr[iy, ix] + ux * arr[iy, jx])
+                + uy * ((1 - ux) * arr[jy, ix] + ux * arr[jy, jx]))
+
+    for _ in range(iterations):
+        inner = pts[1:-1]
+        d = sample(field, inner)
+        grad = np.stack([sample(gx, inner), sample(gy, inner)], axis=1)
+        norm = np.maximum(np.hypot(grad[:, 0], grad[:, 1]), 1e-9)[:, None]
+        deficit = np.clip(clearance - d, 0.0, clearance)[:, None]
+        step = push * deficit * grad / norm + smooth * (pts[:-2] + pts[2:] - 2.0 * inner)
+        cand = inner + step
+        better = sample(field, cand) >= np.minimum(d, clearance) - 1e-9
+        pts[1:-1] = np.where(better[:, None], cand, inner)
+    return pts
 
 
 def resample_polyline(points: np.ndarray, spacing: float) -> np.ndarray:
@@ -187,7 +227,10 @@ class BJADWAPlanner:
             return None
         path = np.concatenate([np.asarray(start_xy, float)[None], path[1:-1],
                                np.asarray(goal_xy, float)[None]]) if len(path) >= 2 else path
-        return resample_polyline(path, 0.5 * self.grid.resolution)
+        path = resample_polyline(path, min(0.25, 0.5 * self.grid.resolution))
+        if self.config.relax_clearance > 0:
+            path = relax_path(self.grid, path, self.config.relax_clearance)
+        return path
 
     def _post_process(self, base: GridMap, cells: np.ndarray) -> tuple[np.ndarray, float]:
         """Cell path → world polyline (post-processing of paper §2.3 when ``smoothing``) and the
