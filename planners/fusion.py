@@ -229,7 +229,8 @@ class BJADWAPlanner:
                                np.asarray(goal_xy, float)[None]]) if len(path) >= 2 else path
         path = resample_polyline(path, min(0.25, 0.5 * self.grid.resolution))
         if self.config.relax_clearance > 0:
-            path = relax_path(self.grid, path, self.config.relax_clearance)
+            relaxed = relax_path(self.grid, path, self.config.relax_clearance)
+            path = resample_polyline(relaxed, min(0.25, 0.5 * self.grid.resolution))
         return path
 
     def _post_process(self, base: GridMap, cells: np.ndarray) -> tuple[np.ndarray, float]:

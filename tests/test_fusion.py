@@ -7,7 +7,7 @@ import pytest
 
 from planners import BJADWAPlanner, FusionConfig, GridMap, VehicleParams
 from planners.dwa import static_distance
-from planners.fusion import resample_polyline
+from planners.fusion import relax_path, resample_polyline
 from planners.simulation import MovingDiscs, simulate
 
 VEH = VehicleParams()
@@ -63,10 +63,26 @@ def test_reference_path_is_bja_star_post_processed_and_clear():
     path = planner.plan_reference(start, goal)
     assert path is not None
     assert np.allclose(path[0], start) and np.allclose(path[-1], goal)
-    assert np.hypot(*np.diff(path, axis=0).T).max() <= 0.5 * grid.resolution + 1e-9
+    assert np.hypot(*np.diff(path, axis=0).T).max() <= 0.25 + 1e-9
     for p in path:
         d, _ = static_distance(grid.blocked, 1.0, grid.clearance, p[0], p[1], 1.0)
         assert d > 0.0
+
+
+def test_relaxation_never_brings_the_path_closer_to_obstacles():
+    grid = block_grid()
+    raw = resample_polyline(BJADWAPlanner(grid, VEH, config=FusionConfig(relax_clearance=0.0))
+                            .plan_reference(np.array([0.5, 0.5]), np.array([19.5, 19.5])), 0.25)
+    relaxed = relax_path(grid, raw, 1.0)
+    assert np.array_equal(relaxed[0], raw[0]) and np.array_equal(relaxed[-1], raw[-1])
+
+    def clear(p):
+        return static_distance(grid.blocked, 1.0, grid.clearance, p[0], p[1], 2.0)[0]
+
+    before = np.array([clear(p) for p in raw])
+    after = np.array([clear(p) for p in relaxed])
+    assert after.min() >= min(before.min(), 1.0) - 0.05
+    assert np.mean(np.minimum(after, 1.0)) > np.mean(np.minimum(before, 1.0))
 
 
 def test_reset_before_step_is_required():
@@ -101,7 +117,7 @@ def test_stops_for_a_mover_on_the_path_then_proceeds():
     """A wide mover crosses the road on the car's path: the car comes (almost) to a stop before it,
     waits, and drives on to the goal once the mover has passed (the paper's oncoming-car behaviour)."""
     grid = crossing_grid()
-    mover = MovingDiscs([[6.5, 7.5]], [[0.0, 0.4]], [0.6])
+    mover = MovingDiscs([[6.5, 8.0]], [[0.0, 0.25]], [0.6])
     res = simulate(grid, [0.75, 10.0, 0.0], [19.0, 10.0], mover, max_time=60.0)
     v = res.states[:, 3]
     moving = int(np.argmax(v > 0.5))
