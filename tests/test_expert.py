@@ -1,0 +1,99 @@
+"""ExpertPolicy / ClassicPolicy in the env: SB3-style predict, action space, vector envs, goals."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import bjadwa_env
+from agents import ClassicPolicy, ExpertPolicy
+from agents.evaluation import run_episode
+
+#: one fixed seed per registered scenario on which the expert reaches the goal
+GOAL_SEEDS = {"bjadwa/Oncoming-v0": 1, "bjadwa/Crossing-v0": 0, "bjadwa/Mixed-v0": 0,
+              "bjadwa/GridMap-v0": 0}
+
+
+def test_every_registered_id_has_a_goal_seed():
+    assert set(GOAL_SEEDS) == set(bjadwa_env.ENV_IDS)
+
+
+@pytest.mark.parametrize("env_id", sorted(GOAL_SEEDS))
+def test_expert_reaches_the_goal(env_id):
+    env = gym.make(env_id)
+    row, _ = run_episode(env, ExpertPolicy(env), GOAL_SEEDS[env_id])
+    env.close()
+    assert row["success"], row
+    assert row["collision"] == "none"
+
+
+def test_predict_is_stable_baselines3_shaped():
+    env = gym.make("bjadwa/Crossing-v0")
+    obs, _ = env.reset(seed=2)
+    policy = ExpertPolicy(env)
+    action, state = policy.predict(obs, state=None, episode_start=np.array([True]), deterministic=True)
+    assert state is None
+    assert action.shape == env.action_space.shape and action.dtype == np.float32
+    assert env.action_space.contains(action)
+    # the action commands what the planner chose, through the env's own mapping
+    v, delta = env.unwrapped.action_to_command(action)
+    cmd = policy.last_steps[0].command
+    assert v == pytest.approx(cmd[0], abs=1e-5) and delta == pytest.approx(cmd[1], abs=1e-5)
+    env.close()
+
+
+def test_classic_policy_drives():
+    env = gym.make("bjadwa/Crossing-v0")
+    obs, _ = env.reset(seed=0)
+    policy = ClassicPolicy(env)
+    speeds = []
+    for _ in range(30):
+        obs, _, term, trunc, info = env.step(policy.predict(obs)[0])
+        speeds.append(env.unwrapped.ego_state[3])
+        if term or trunc:
+            break
+    assert max(speeds) > 0.3
+    env.close()
+
+
+def test_sync_vector_env_gets_one_planner_per_sub_env():
+    envs = gym.make_vec("bjadwa/Crossing-v0", num_envs=2, vectorization_mode="sync")
+    obs, _ = envs.reset(seed=[3, 4])
+    policy = ExpertPolicy(envs)
+    for _ in range(5):
+        actions, _ = policy.predict(obs)
+        assert actions.shape == (2, 2)
+        assert envs.action_space.contains(actions)
+        obs, *_ = envs.step(actions)
+    planners = policy._planners
+    assert planners[0] is not planners[1]
+    assert planners[0].grid is envs.envs[0].unwrapped.grid
+    envs.close()
+
+
+def test_async_vector_env_is_a_clear_error():
+    class FakeAsync:
+        num_envs = 2
+
+    with pytest.raises(ValueError, match="other processes"):
+        ExpertPolicy(FakeAsync())
+
+
+def test_not_a_bjadwa_env_is_a_clear_error():
+    env = gym.make("CartPole-v1")
+    with pytest.raises(ValueError, match="not a bjadwa env"):
+        ExpertPolicy(env)
+    env.close()
+
+
+def test_new_episode_is_detected_without_episode_start():
+    env = gym.make("bjadwa/Oncoming-v0")
+    obs, _ = env.reset(seed=0)
+    policy = ExpertPolicy(env)
+    policy.predict(obs)
+    first = policy._planners[0].reference_path.copy()
+    obs, _ = env.reset(seed=5)                       # another layout: a new grid object
+    policy.predict(obs)
+    assert not np.array_equal(first, policy._planners[0].reference_path)
+    env.close()
