@@ -283,7 +283,9 @@ def run_episode(env: Any, policy: Any, seed: int, keep_trace: bool = False,
     """
     u = env.unwrapped
     obs, info = env.reset(seed=seed)
-    if hasattr(policy, "reset"):
+    from agents.expert import PlannerPolicy
+
+    if isinstance(policy, PlannerPolicy):
         policy.reset()
     states = [u.ego_state]
     movers = [u.movers.positions.copy()] if keep_trace else []

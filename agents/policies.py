@@ -54,7 +54,7 @@ def resolve_policy(spec: Any, env: Any) -> Any:
             return load_policy(path, env)
         raise ValueError(f"unknown policy {text!r}: use one of {', '.join(POLICY_NAMES)} or a path to "
                          "a stable-baselines3 .zip")
-    if hasattr(spec, "predict"):
+    if hasattr(spec, "predict") and not isinstance(spec, type):
         return spec
     if callable(spec):
         policy = spec(env)

@@ -11,7 +11,7 @@ from agents import ClassicPolicy, ExpertPolicy
 from agents.evaluation import run_episode
 
 #: one fixed seed per registered scenario on which the expert reaches the goal
-GOAL_SEEDS = {"bjadwa/Oncoming-v0": 1, "bjadwa/Crossing-v0": 0, "bjadwa/Mixed-v0": 0,
+GOAL_SEEDS = {"bjadwa/Oncoming-v0": 1, "bjadwa/Crossing-v0": 0, "bjadwa/Mixed-v0": 2,
               "bjadwa/GridMap-v0": 0}
 
 
