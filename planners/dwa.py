@@ -61,6 +61,7 @@ One control step:
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -329,6 +330,64 @@ def static_distance(blocked: np.ndarray, res: float, clearance: np.ndarray, px: 
     return max(bil - 0.5 * res, lower), lower
 
 
+#: fine distance fields, one per grid (see :func:`distance_field`)
+_FIELDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+#: fine-field spacing aimed at (m) and the largest field built (samples)
+FIELD_SPACING = 0.025
+FIELD_MAX_SAMPLES = 4_000_000
+
+
+def distance_field(grid: GridMap) -> tuple[np.ndarray, float]:
+    """A fine distance field of ``grid`` for O(1) static look-ups, cached per grid.
+
+    The grid is upsampled ``k``-fold (spacing ``f = resolution / k`` ≈ ``FIELD_SPACING``) and its
+    Euclidean distance transform taken (outside the map counts as blocked); stored is the distance
+    from each fine sample to the nearest blocked fine sample minus ``f/2``, in metres. Bilinear
+    look-ups of it are within ``0.92·f`` of the true distance to the blocked cells, which
+    :func:`field_distance` subtracts for its lower bound. Returns ``(field, f)``, or an empty field
+    when the map is too large for ``k >= 4`` (the exact cell scan of :func:`static_distance` is
+    used then).
+    """
+    cached = _FIELDS.get(grid)
+    if cached is not None:
+        return cached
+    from scipy.ndimage import distance_transform_edt
+
+    h, w = grid.shape
+    k = int(np.ceil(grid.resolution / FIELD_SPACING))
+    k = min(k, int(np.sqrt(FIELD_MAX_SAMPLES / (h * w))))
+    if k < 4:
+        out = (np.empty((0, 0)), 0.0)
+    else:
+        f = grid.resolution / k
+        fine = np.repeat(np.repeat(grid.blocked, k, axis=0), k, axis=1)
+        free = np.pad(~fine, 1, constant_values=False)
+        edt = distance_transform_edt(free)[1:-1, 1:-1] * f - 0.5 * f
+        out = (np.ascontiguousarray(edt, dtype=np.float64), float(f))
+    _FIELDS[grid] = out
+    return out
+
+
+@njit(cache=True)
+def field_distance(field: np.ndarray, f: float, px: float, py: float) -> tuple[float, float]:
+    """Bilinear look-up of a :func:`distance_field`: ``(estimate, rigorous lower bound)`` (m);
+    ``(-1, -1)`` outside the map."""
+    h, w = field.shape
+    fx = px / f - 0.5
+    fy = py / f - 0.5
+    if px < 0.0 or py < 0.0 or px >= w * f or py >= h * f:
+        return -1.0, -1.0
+    fx = min(max(fx, 0.0), w - 1.0)
+    fy = min(max(fy, 0.0), h - 1.0)
+    ix = min(int(fx), w - 2)
+    iy = min(int(fy), h - 2)
+    ux = fx - ix
+    uy = fy - iy
+    v = ((1 - uy) * ((1 - ux) * field[iy, ix] + ux * field[iy, ix + 1])
+         + uy * ((1 - ux) * field[iy + 1, ix] + ux * field[iy + 1, ix + 1]))
+    return v, v - 0.92 * f
+
+
 @njit(cache=True)
 def local_density(blocked: np.ndarray, res: float, x: float, y: float, radius: float,
                   mpos: np.ndarray, mrad: np.ndarray) -> float:
@@ -359,7 +418,7 @@ def local_density(blocked: np.ndarray, res: float, x: float, y: float, radius: f
 
 
 @njit(cache=True)
-def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clearance,
+def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clearance, field, fres,
               disc_offsets, disc_radius, margin, mpos, mvel, mrad, predict_movers,
               path, target, goal, weights, params, mode, traj, terms, gap, admissible, scores, ttc):
     """Roll out, check and score every command in one pass (see the module docstring).
@@ -378,6 +437,7 @@ def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clea
     n = commands.shape[0]
     nd = disc_offsets.shape[0]
     nm = mpos.shape[0]
+    use_field = field.shape[0] > 1
     sigma_s, theta_max, cap, vmax = params[0], params[1], params[2], params[3]
     near, far, lookahead = params[4], params[5], params[6]
     mover_margin, mover_growth, rest_horizon, s_stop = params[7], params[8], params[9], params[10]
@@ -436,7 +496,10 @@ def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clea
                 if budget[j] > 0.0:
                     d = far + budget[j] - disc_radius
                 else:
-                    val, low = static_distance(blocked, res, clearance, px, py, near)
+                    if use_field:
+                        val, low = field_distance(field, fres, px, py)
+                    else:
+                        val, low = static_distance(blocked, res, clearance, px, py, near)
                     budget[j] = low - far
                     d = val - disc_radius
                 # moving obstacles at the same future instant t (constant velocity)
@@ -676,8 +739,9 @@ class _DWABase:
             goal3[:2] = np.asarray(goal, dtype=np.float64).reshape(2)
             goal3[2] = goal_radius
         commands = self.window(state)
+        field, fres = distance_field(grid)
         best = _evaluate(state, commands, self.config.steps, self._tail, self._limits, self.config.dt,
-                         grid.blocked, float(grid.resolution), grid.clearance, self._offsets,
+                         grid.blocked, float(grid.resolution), grid.clearance, field, fres, self._offsets,
                          self._disc_radius, float(self.config.safety_margin),
                          np.ascontiguousarray(mpos), np.ascontiguousarray(mvel),
                          np.ascontiguousarray(mrad), predict, path, target, goal3, weights, params,

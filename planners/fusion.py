@@ -27,6 +27,7 @@ import time
 from dataclasses import dataclass, fields
 
 import numpy as np
+from numba import njit
 
 from planners.api import METHODS, plan
 from planners.dwa import ClassicDWA, DWAResult, ImprovedDWA, _DWABase, mover_discs
@@ -106,6 +107,45 @@ class FusionStep:
     plan_ms: float = 0.0
 
 
+@njit(cache=True)
+def _bilinear(arr: np.ndarray, res: float, x: float, y: float) -> float:
+    h, w = arr.shape
+    fx = min(max(x / res - 0.5, 0.0), w - 1.0)
+    fy = min(max(y / res - 0.5, 0.0), h - 1.0)
+    ix = min(int(fx), max(w - 2, 0))
+    iy = min(int(fy), max(h - 2, 0))
+    jx = min(ix + 1, w - 1)
+    jy = min(iy + 1, h - 1)
+    ux = fx - ix
+    uy = fy - iy
+    return ((1 - uy) * ((1 - ux) * arr[iy, ix] + ux * arr[iy, jx])
+            + uy * ((1 - ux) * arr[jy, ix] + ux * arr[jy, jx]))
+
+
+@njit(cache=True)
+def _relax(pts: np.ndarray, field: np.ndarray, gx: np.ndarray, gy: np.ndarray, res: float,
+           clearance: float, iterations: int, push: float, smooth: float) -> None:
+    n = pts.shape[0]
+    new = pts.copy()
+    for _ in range(iterations):
+        for i in range(1, n - 1):
+            x, y = pts[i, 0], pts[i, 1]
+            d = _bilinear(field, res, x, y)
+            ax = _bilinear(gx, res, x, y)
+            ay = _bilinear(gy, res, x, y)
+            norm = max(np.hypot(ax, ay), 1e-9)
+            deficit = min(max(clearance - d, 0.0), clearance)
+            cx = x + push * deficit * ax / norm + smooth * (pts[i - 1, 0] + pts[i + 1, 0] - 2.0 * x)
+            cy = y + push * deficit * ay / norm + smooth * (pts[i - 1, 1] + pts[i + 1, 1] - 2.0 * y)
+            if _bilinear(field, res, cx, cy) >= min(d, clearance) - 1e-9:
+                new[i, 0] = cx
+                new[i, 1] = cy
+            else:
+                new[i, 0] = x
+                new[i, 1] = y
+        pts[1:n - 1] = new[1:n - 1]
+
+
 def relax_path(grid: GridMap, path: np.ndarray, clearance: float, iterations: int = 40,
                push: float = 0.3, smooth: float = 0.25) -> np.ndarray:
     """Elastic-band relaxation (Quinlan & Khatib 1993) of a dense reference path: points closer than
@@ -115,32 +155,12 @@ def relax_path(grid: GridMap, path: np.ndarray, clearance: float, iterations: in
     pts = np.array(path, dtype=np.float64)
     if len(pts) < 3:
         return pts
-    res = grid.resolution
+    res = float(grid.resolution)
     # boundary distance (m) of every cell centre ≈ centre distance − half a cell; its gradient
-    field = np.maximum(grid.clearance - 0.5 * res, 0.0)
+    field = np.ascontiguousarray(np.maximum(grid.clearance - 0.5 * res, 0.0))
     gy, gx = np.gradient(field, res)
-    h, w = field.shape
-
-    def sample(arr: np.ndarray, q: np.ndarray) -> np.ndarray:
-        fx = np.clip(q[:, 0] / res - 0.5, 0.0, w - 1.0)
-        fy = np.clip(q[:, 1] / res - 0.5, 0.0, h - 1.0)
-        ix = np.minimum(fx.astype(np.int64), max(w - 2, 0))
-        iy = np.minimum(fy.astype(np.int64), max(h - 2, 0))
-        ux, uy = fx - ix, fy - iy
-        jx, jy = np.minimum(ix + 1, w - 1), np.minimum(iy + 1, h - 1)
-        return ((1 - uy) * ((1 - ux) * arr[iy, ix] + ux * arr[iy, jx])
-                + uy * ((1 - ux) * arr[jy, ix] + ux * arr[jy, jx]))
-
-    for _ in range(iterations):
-        inner = pts[1:-1]
-        d = sample(field, inner)
-        grad = np.stack([sample(gx, inner), sample(gy, inner)], axis=1)
-        norm = np.maximum(np.hypot(grad[:, 0], grad[:, 1]), 1e-9)[:, None]
-        deficit = np.clip(clearance - d, 0.0, clearance)[:, None]
-        step = push * deficit * grad / norm + smooth * (pts[:-2] + pts[2:] - 2.0 * inner)
-        cand = inner + step
-        better = sample(field, cand) >= np.minimum(d, clearance) - 1e-9
-        pts[1:-1] = np.where(better[:, None], cand, inner)
+    _relax(pts, field, np.ascontiguousarray(gx), np.ascontiguousarray(gy), res, float(clearance),
+           int(iterations), float(push), float(smooth))
     return pts
 
 
@@ -151,9 +171,9 @@ def resample_polyline(points: np.ndarray, spacing: float) -> np.ndarray:
         return pts.copy()
     seg = np.diff(pts, axis=0)
     n = np.maximum(1, np.ceil(np.hypot(seg[:, 0], seg[:, 1]) / spacing).astype(np.int64))
-    parts = [pts[i] + seg[i] * (np.arange(n[i])[:, None] / n[i]) for i in range(len(seg))]
-    parts.append(pts[-1:])
-    return np.concatenate(parts)
+    idx = np.repeat(np.arange(len(seg)), n)
+    frac = (np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)) / n[idx]
+    return np.concatenate([pts[idx] + seg[idx] * frac[:, None], pts[-1:]])
 
 
 class BJADWAPlanner:
