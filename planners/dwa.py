@@ -457,6 +457,10 @@ def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clea
             relevant[k, m] = d0 - mrad[m] - reach - mover_margin - mover_growth * t <= vmax * t + cap
     cur = np.empty(5)
     budget = np.empty(nd)
+    dx_ = np.empty(nd)
+    dy_ = np.empty(nd)
+    dd_ = np.empty(nd)
+    bound = disc_radius + np.abs(disc_offsets).max()
     npath = path.shape[0]
     cum = np.zeros(npath)
     for p in range(1, npath):
@@ -488,39 +492,53 @@ def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clea
             c = np.cos(cur[2])
             s = np.sin(cur[2])
             travel = abs(cur[3]) * dt
+            grow = mover_margin + mover_growth * t
+            dmax = -np.inf
             for j in range(nd):
                 px = cur[0] + disc_offsets[j] * c
                 py = cur[1] + disc_offsets[j] * s
+                dx_[j] = px
+                dy_[j] = py
                 # static gap; skipped while a rigorous lower bound keeps the disc beyond `far`
                 budget[j] -= travel * (1.0 + abs(disc_offsets[j]) * kappa)
                 if budget[j] > 0.0:
-                    d = far + budget[j] - disc_radius
+                    dj = far + budget[j] - disc_radius
                 else:
                     if use_field:
                         val, low = field_distance(field, fres, px, py)
                     else:
                         val, low = static_distance(blocked, res, clearance, px, py, near)
                     budget[j] = low - far
-                    d = val - disc_radius
-                # moving obstacles at the same future instant t (constant velocity)
-                for m in range(nm):
-                    if not relevant[k, m]:
-                        continue
-                    if predict_movers:
-                        qx = mpos[m, 0] + mvel[m, 0] * t - px
-                        qy = mpos[m, 1] + mvel[m, 1] * t - py
-                    else:
-                        qx = mpos[m, 0] - px
-                        qy = mpos[m, 1] - py
-                    # the mover's extra margin grows with the prediction time (its future is
-                    # uncertain); the gap is reported net of it, so S sees it too
-                    grow = mover_margin + mover_growth * t
-                    thr = d + mrad[m] + disc_radius + grow
-                    d2 = qx * qx + qy * qy
-                    if thr <= 0.0 or d2 < thr * thr:
-                        dm = np.sqrt(d2) - mrad[m] - disc_radius - grow
-                        if dm < d:
-                            d = dm
+                    dj = val - disc_radius
+                dd_[j] = dj
+                if dj > dmax:
+                    dmax = dj
+            # moving obstacles at the same future instant t (constant velocity); the mover's extra
+            # margin `grow` widens with the prediction time (its future is uncertain) and the gap
+            # is reported net of it, so S sees it too. A mover that cannot come closer than the
+            # largest disc gap so far (tested against the car's bounding circle) is skipped.
+            for m in range(nm):
+                if not relevant[k, m]:
+                    continue
+                if predict_movers:
+                    mx = mpos[m, 0] + mvel[m, 0] * t
+                    my = mpos[m, 1] + mvel[m, 1] * t
+                else:
+                    mx = mpos[m, 0]
+                    my = mpos[m, 1]
+                lim = dmax + mrad[m] + bound + grow
+                ex = mx - cur[0]
+                ey = my - cur[1]
+                if lim > 0.0 and ex * ex + ey * ey >= lim * lim:
+                    continue
+                for j in range(nd):
+                    qx = mx - dx_[j]
+                    qy = my - dy_[j]
+                    dm = np.sqrt(qx * qx + qy * qy) - mrad[m] - disc_radius - grow
+                    if dm < dd_[j]:
+                        dd_[j] = dm
+            for j in range(nd):
+                d = dd_[j]
                 if d < margin and ok:
                     ok = False
                     ttc[i] = t
