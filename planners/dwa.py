@@ -653,6 +653,19 @@ def mover_discs(movers: MovingObstacles | None) -> tuple[np.ndarray, np.ndarray,
     """
     if movers is None or len(movers) == 0:
         return np.empty((0, 2)), np.empty((0, 2)), np.empty(0)
+    if (_DISC_CACHE and _DISC_CACHE[0] is movers and np.array_equal(_DISC_CACHE[1], movers.positions)
+            and np.array_equal(_DISC_CACHE[2], movers.velocities)):
+        return _DISC_CACHE[3]            # the same, unchanged snapshot again in this control step
+    out = _mover_discs(movers)
+    _DISC_CACHE[:] = [movers, movers.positions.copy(), movers.velocities.copy(), out]
+    return out
+
+
+#: the last snapshot covered by :func:`mover_discs`, its positions/velocities, and its discs
+_DISC_CACHE: list = []
+
+
+def _mover_discs(movers: MovingObstacles) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     hl = movers.half_extents[:, 0]
     hw = movers.half_extents[:, 1]
     rect = (hl > 0) & (hw > 0)

@@ -164,6 +164,56 @@ def relax_path(grid: GridMap, path: np.ndarray, clearance: float, iterations: in
     return pts
 
 
+@njit(cache=True)
+def _conflict_zone(pts: np.ndarray, pos: np.ndarray, vel: np.ndarray, reach: np.ndarray, horizon: float,
+                   e_in: np.ndarray, e_out: np.ndarray) -> int:
+    """Gap acceptance on sampled path points ``pts (J, 2)``: mover disc ``m`` occupies point ``j``
+    while ``|pos_m + vel_m·t − pts_j| <= reach_m`` (``t`` in ``[t_in, t_out]``); a clash is an
+    occupancy within ``horizon`` s overlapping the car's stay ``[e_in_j, e_out_j]``. Returns the first
+    point of the swept stretch (points the clashing movers will ever pass) that contains the first
+    clash, or -1 when nothing clashes."""
+    nj = pts.shape[0]
+    nm = pos.shape[0]
+    t_in = np.empty((nj, nm))
+    t_out = np.empty((nj, nm))
+    for j in range(nj):
+        for m in range(nm):
+            dx = pos[m, 0] - pts[j, 0]
+            dy = pos[m, 1] - pts[j, 1]
+            a = vel[m, 0] * vel[m, 0] + vel[m, 1] * vel[m, 1]
+            b = 2.0 * (dx * vel[m, 0] + dy * vel[m, 1])
+            c = dx * dx + dy * dy - reach[m] * reach[m]
+            if a < 1e-9:
+                t_in[j, m], t_out[j, m] = (0.0, np.inf) if c <= 0.0 else (np.inf, -np.inf)
+                continue
+            disc = b * b - 4.0 * a * c
+            if disc < 0.0:
+                t_in[j, m], t_out[j, m] = np.inf, -np.inf
+                continue
+            root = np.sqrt(disc)
+            t_in[j, m] = max((-b - root) / (2.0 * a), 0.0)
+            t_out[j, m] = (-b + root) / (2.0 * a)
+    for j in range(nj):
+        for m in range(nm):
+            if (t_out[j, m] >= 0.0 and t_in[j, m] <= horizon and t_in[j, m] <= e_out[j]
+                    and t_out[j, m] >= e_in[j]):
+                # walk back while any mover clashing here will ever pass the point before
+                start = j
+                while start > 0:
+                    swept = False
+                    for q in range(nm):
+                        cq = (t_out[j, q] >= 0.0 and t_in[j, q] <= horizon and t_in[j, q] <= e_out[j]
+                              and t_out[j, q] >= e_in[j])
+                        if cq and t_out[start - 1, q] >= 0.0:
+                            swept = True
+                            break
+                    if not swept:
+                        break
+                    start -= 1
+                return start
+    return -1
+
+
 def resample_polyline(points: np.ndarray, spacing: float) -> np.ndarray:
     """Insert points so that consecutive points of the polyline are at most ``spacing`` apart."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
@@ -367,39 +417,16 @@ class BJADWAPlanner:
         pts = np.stack([np.interp(s_q, self._s, self.reference_path[:, 0]),
                         np.interp(s_q, self._s, self.reference_path[:, 1])], axis=1)
         half_len, half_w = 0.5 * self.vehicle.length, 0.5 * self.vehicle.width
-        # when each mover disc is within R of each path point: |d + v t| <= R, t in [0, T]
-        d = pos[None, :, :] - pts[:, None, :]
-        big_r = rad[None, :] + half_w + cfg.conflict_lateral
-        a = (vel ** 2).sum(axis=1)[None, :]
-        b = 2.0 * (d * vel[None]).sum(axis=2)
-        c = (d ** 2).sum(axis=2) - big_r ** 2
-        still = a < 1e-9
-        disc = b * b - 4.0 * np.where(still, 1.0, a) * c
-        root = np.sqrt(np.maximum(disc, 0.0))
-        a_safe = np.where(still, 1.0, a)
-        t_in = np.where(still, np.where(c <= 0, 0.0, np.inf), (-b - root) / (2 * a_safe))
-        t_out = np.where(still, np.where(c <= 0, np.inf, -np.inf), (-b + root) / (2 * a_safe))
-        t_out = np.where(~still & (disc < 0), -np.inf, t_out)
-        t_in = np.maximum(t_in, 0.0)
-        occupied = (t_out >= 0.0) & (t_in <= cfg.conflict_horizon)
-        if not occupied.any():
-            return None
         # when the car would be at each point (its front entering, its rear leaving)
         v0 = float(state[3])
         vmax = self.vehicle.max_speed
         ds = s_q - s0
         e_in = self._time_to(ds - half_len - cfg.stop_buffer, v0, vmax) - cfg.conflict_time_buffer
         e_out = self._time_to(ds + half_len + cfg.stop_buffer, v0, 0.7 * vmax) + cfg.conflict_time_buffer
-        clash = occupied & (t_in <= e_out[:, None]) & (t_out >= e_in[:, None])
-        rows = np.flatnonzero(clash.any(axis=1))
-        if len(rows) == 0:
+        j = _conflict_zone(pts, pos, vel, rad + half_w + cfg.conflict_lateral, cfg.conflict_horizon,
+                           e_in, e_out)
+        if j < 0:
             return None
-        # wait outside the clashing movers' whole swept stretch, not inside it (that would block
-        # them): walk back from the first clash while those movers will ever pass the point
-        j = int(rows[0])
-        swept = (t_out[:, clash[j]] >= 0.0).any(axis=1)
-        while j > 0 and swept[j - 1]:
-            j -= 1
         s_stop = float(s_q[j]) - half_len - cfg.stop_buffer
         braking = v0 * v0 / (2.0 * self.vehicle.max_accel)
         if s_stop - s0 < braking + 0.05:
