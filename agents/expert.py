@@ -137,18 +137,26 @@ def _fusion_config(u: Any, **overrides: Any) -> FusionConfig:
     return FusionConfig(**kw)
 
 
-#: Per-scenario adjustments of the improved DWA's defaults (the paper notes that DWA needs tuning
-#: per scene; these were chosen with ``benchmarks/evaluation.py``). Crossing traffic streams past
-#: both sides of a waiting car, where "never rest in a mover's way" only leaves it stranded.
-EXPERT_PRESETS: dict[str, dict[str, Any]] = {
-    "CrossingEnv": {"rest_horizon": 0.0},
+#: Per-scenario adjustments of the expert's defaults (the paper notes that DWA needs tuning per scene;
+#: these were chosen with ``benchmarks/evaluation.py``): ``"dwa"`` keys go to
+#: :class:`ImprovedDWAConfig`, ``"fusion"`` keys to :class:`FusionConfig`.
+#:
+#: * Crossing: traffic streams past both sides of a waiting car, where "never rest in a mover's way"
+#:   only leaves it stranded mid-road, so the rest check is off.
+#: * Oncoming: the oncoming cars do not yield and pass 0.1 m from a car beside a parked obstacle,
+#:   so the car must see a whole gap before it commits: gap acceptance over 14 s / 14 m, and
+#:   detours planned around the cars' sweeps over 30 s (which keeps it in its own lane between
+#:   the parked obstacles).
+EXPERT_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
+    "CrossingEnv": {"dwa": {"rest_horizon": 0.0}},
+    "OncomingEnv": {"fusion": {"sweep_horizon": 30.0, "conflict_horizon": 14.0, "conflict_distance": 14.0}},
 }
 
 
 class ExpertPolicy(PlannerPolicy):
     """BJA* + post-processing + the improved DWA (paper §2.3) on ``env.unwrapped``'s privileged
-    state; see :mod:`agents.expert`. ``dwa_config`` / ``fusion`` override the defaults (without
-    ``dwa_config`` the scenario's entry of :data:`EXPERT_PRESETS` applies)."""
+    state; see :mod:`agents.expert`. ``dwa_config`` / ``fusion`` override the defaults and the
+    scenario's entry of :data:`EXPERT_PRESETS`."""
 
     def __init__(self, env: Any, dwa_config: ImprovedDWAConfig | None = None,
                  fusion: dict[str, Any] | None = None, show_rollouts: bool = False) -> None:
@@ -157,9 +165,11 @@ class ExpertPolicy(PlannerPolicy):
         super().__init__(env, show_rollouts)
 
     def make_planner(self, u: Any) -> BJADWAPlanner:
-        cfg = self.dwa_config or ImprovedDWAConfig(**EXPERT_PRESETS.get(type(u).__name__, {}))
-        return BJADWAPlanner(u.grid, u.vehicle, ImprovedDWA(u.vehicle, cfg),
-                             _fusion_config(u, **self.fusion), dt=u.dt)
+        preset = EXPERT_PRESETS.get(type(u).__name__, {})
+        cfg = self.dwa_config or ImprovedDWAConfig(**preset.get("dwa", {}))
+        fusion = {**preset.get("fusion", {}), **self.fusion}
+        return BJADWAPlanner(u.grid, u.vehicle, ImprovedDWA(u.vehicle, cfg), _fusion_config(u, **fusion),
+                             dt=u.dt)
 
 
 class ClassicPolicy(PlannerPolicy):

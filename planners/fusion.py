@@ -55,7 +55,7 @@ class FusionConfig:
     be there. The car then gets a stop line ``stop_buffer`` m before the first conflict — unless it
     can no longer stop before it (it is committed and the DWA's own checks carry it through).
     While a stop line stands, the path is replanned at most every ``conflict_replan_interval`` s
-    with the movers' predicted sweeps (``conflict_horizon`` s) marked as obstacles; a path around
+    with the movers' predicted sweeps (``sweep_horizon`` s) marked as obstacles; a path around
     them replaces the reference, otherwise the car waits.
     """
 
@@ -75,6 +75,7 @@ class FusionConfig:
     stop_buffer: float = 0.3
     conflict_replan_interval: float = 1.0
     relax_clearance: float = 1.0
+    sweep_horizon: float = 8.0
 
     def __post_init__(self) -> None:
         if self.global_method not in METHODS:
@@ -124,7 +125,7 @@ def _bilinear(arr: np.ndarray, res: float, x: float, y: float) -> float:
 
 @njit(cache=True)
 def _relax(pts: np.ndarray, field: np.ndarray, gx: np.ndarray, gy: np.ndarray, res: float,
-           clearance: float, iterations: int, push: float, smooth: float) -> None:
+           clearance: float, iterations: int, push: float, smooth: float, max_step: float) -> None:
     n = pts.shape[0]
     new = pts.copy()
     for _ in range(iterations):
@@ -135,8 +136,14 @@ def _relax(pts: np.ndarray, field: np.ndarray, gx: np.ndarray, gy: np.ndarray, r
             ay = _bilinear(gy, res, x, y)
             norm = max(np.hypot(ax, ay), 1e-9)
             deficit = min(max(clearance - d, 0.0), clearance)
-            cx = x + push * deficit * ax / norm + smooth * (pts[i - 1, 0] + pts[i + 1, 0] - 2.0 * x)
-            cy = y + push * deficit * ay / norm + smooth * (pts[i - 1, 1] + pts[i + 1, 1] - 2.0 * y)
+            sx = push * deficit * ax / norm + smooth * (pts[i - 1, 0] + pts[i + 1, 0] - 2.0 * x)
+            sy = push * deficit * ay / norm + smooth * (pts[i - 1, 1] + pts[i + 1, 1] - 2.0 * y)
+            step = np.hypot(sx, sy)
+            if step > max_step:            # small moves: points never overtake their neighbours
+                sx *= max_step / step
+                sy *= max_step / step
+            cx = x + sx
+            cy = y + sy
             if _bilinear(field, res, cx, cy) >= min(d, clearance) - 1e-9:
                 new[i, 0] = cx
                 new[i, 1] = cy
@@ -146,12 +153,13 @@ def _relax(pts: np.ndarray, field: np.ndarray, gx: np.ndarray, gy: np.ndarray, r
         pts[1:n - 1] = new[1:n - 1]
 
 
-def relax_path(grid: GridMap, path: np.ndarray, clearance: float, iterations: int = 40,
-               push: float = 0.3, smooth: float = 0.25) -> np.ndarray:
+def relax_path(grid: GridMap, path: np.ndarray, clearance: float, iterations: int = 60,
+               push: float = 0.3, smooth: float = 0.25, max_step: float = 0.1) -> np.ndarray:
     """Elastic-band relaxation (Quinlan & Khatib 1993) of a dense reference path: points closer than
     ``clearance`` m to an obstacle are pushed up the distance transform's gradient, a smoothing term
-    keeps the band taut, the end points stay. A point is moved only where the move keeps it at least
-    as clear as before, so the relaxed path is never closer to obstacles than the original."""
+    keeps the band taut, the end points stay; no point moves more than ``max_step`` m per iteration.
+    A point is moved only where the move keeps it at least as clear as before, so the relaxed path is
+    never closer to obstacles (of ``grid``) than the original."""
     pts = np.array(path, dtype=np.float64)
     if len(pts) < 3:
         return pts
@@ -160,7 +168,7 @@ def relax_path(grid: GridMap, path: np.ndarray, clearance: float, iterations: in
     field = np.ascontiguousarray(np.maximum(grid.clearance - 0.5 * res, 0.0))
     gy, gx = np.gradient(field, res)
     _relax(pts, field, np.ascontiguousarray(gx), np.ascontiguousarray(gy), res, float(clearance),
-           int(iterations), float(push), float(smooth))
+           int(iterations), float(push), float(smooth), float(max_step))
     return pts
 
 
@@ -292,6 +300,7 @@ class BJADWAPlanner:
             if result.success:
                 path, self.last_sharp_turn = self._post_process(base, result.path)
                 break
+        relax_grid = self.grid if extra_blocked is None else self.grid.with_blocked(extra_blocked)
         self.global_plan_ms += (time.perf_counter() - t0) * 1e3
         if path is None:
             return None
@@ -299,7 +308,8 @@ class BJADWAPlanner:
                                np.asarray(goal_xy, float)[None]]) if len(path) >= 2 else path
         path = resample_polyline(path, min(0.25, 0.5 * self.grid.resolution))
         if self.config.relax_clearance > 0:
-            relaxed = relax_path(self.grid, path, self.config.relax_clearance)
+            # relaxed away from the obstacles and, when given, the marked movers' sweeps
+            relaxed = relax_path(relax_grid, path, self.config.relax_clearance)
             path = resample_polyline(relaxed, min(0.25, 0.5 * self.grid.resolution))
         return path
 
@@ -473,7 +483,7 @@ class BJADWAPlanner:
         return abs((turn + np.pi) % (2 * np.pi) - np.pi) <= np.pi / 3
 
     def _sweep_mask(self, state: np.ndarray, movers: MovingObstacles | None) -> np.ndarray | None:
-        """Cells within reach of the movers' constant-velocity sweeps over ``conflict_horizon`` s
+        """Cells within reach of the movers' constant-velocity sweeps over ``sweep_horizon`` s
         (disc radius + half the car's width + ``conflict_lateral``), the car's own cell excepted."""
         pos, vel, rad = mover_discs(movers)
         if len(pos) == 0:
@@ -482,7 +492,7 @@ class BJADWAPlanner:
         res = self.grid.resolution
         mask = np.zeros(self.grid.shape, dtype=bool)
         reach = rad + 0.5 * self.vehicle.width + cfg.conflict_lateral
-        ends = pos + vel * cfg.conflict_horizon
+        ends = pos + vel * cfg.sweep_horizon
         for a, b, r in zip(pos, ends, reach, strict=True):
             lo = np.floor((np.minimum(a, b) - r) / res).astype(int)
             hi = np.floor((np.maximum(a, b) + r) / res).astype(int)
