@@ -146,10 +146,12 @@ def _fusion_config(u: Any, **overrides: Any) -> FusionConfig:
 #: * Oncoming: the oncoming cars do not yield and pass 0.1 m from a car beside a parked obstacle,
 #:   so the car must see a whole gap before it commits: gap acceptance over 14 s / 14 m, and
 #:   detours planned around the cars' sweeps over 30 s (which keeps it in its own lane between
-#:   the parked obstacles).
+#:   the parked obstacles); no elastic band (it would push the path off the parked obstacles into
+#:   the oncoming lane).
 EXPERT_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "CrossingEnv": {"dwa": {"rest_horizon": 0.0}},
-    "OncomingEnv": {"fusion": {"sweep_horizon": 30.0, "conflict_horizon": 14.0, "conflict_distance": 14.0}},
+    "OncomingEnv": {"fusion": {"sweep_horizon": 30.0, "conflict_horizon": 14.0, "conflict_distance": 14.0,
+                               "relax_clearance": 0.0}},
 }
 
 

@@ -537,7 +537,7 @@ class BJADWAPlanner:
             mask = self._blockers_mask(state, movers)
             if mask is not None:
                 new = self.plan_reference(state[:2], self.goal, extra_blocked=mask)
-                if new is not None:
+                if new is not None and self._acceptable_detour(state, new):
                     self.set_reference(new)
                     self.replans += 1
                     replanned = "blocked"
