@@ -61,6 +61,7 @@ One control step:
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -329,6 +330,64 @@ def static_distance(blocked: np.ndarray, res: float, clearance: np.ndarray, px: 
     return max(bil - 0.5 * res, lower), lower
 
 
+#: fine distance fields, one per grid (see :func:`distance_field`)
+_FIELDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+#: fine-field spacing aimed at (m) and the largest field built (samples)
+FIELD_SPACING = 0.025
+FIELD_MAX_SAMPLES = 4_000_000
+
+
+def distance_field(grid: GridMap) -> tuple[np.ndarray, float]:
+    """A fine distance field of ``grid`` for O(1) static look-ups, cached per grid.
+
+    The grid is upsampled ``k``-fold (spacing ``f = resolution / k`` ≈ ``FIELD_SPACING``) and its
+    Euclidean distance transform taken (outside the map counts as blocked); stored is the distance
+    from each fine sample to the nearest blocked fine sample minus ``f/2``, in metres. Bilinear
+    look-ups of it are within ``0.92·f`` of the true distance to the blocked cells, which
+    :func:`field_distance` subtracts for its lower bound. Returns ``(field, f)``, or an empty field
+    when the map is too large for ``k >= 4`` (the exact cell scan of :func:`static_distance` is
+    used then).
+    """
+    cached = _FIELDS.get(grid)
+    if cached is not None:
+        return cached
+    from scipy.ndimage import distance_transform_edt
+
+    h, w = grid.shape
+    k = int(np.ceil(grid.resolution / FIELD_SPACING))
+    k = min(k, int(np.sqrt(FIELD_MAX_SAMPLES / (h * w))))
+    if k < 4:
+        out = (np.empty((0, 0)), 0.0)
+    else:
+        f = grid.resolution / k
+        fine = np.repeat(np.repeat(grid.blocked, k, axis=0), k, axis=1)
+        free = np.pad(~fine, 1, constant_values=False)
+        edt = distance_transform_edt(free)[1:-1, 1:-1] * f - 0.5 * f
+        out = (np.ascontiguousarray(edt, dtype=np.float64), float(f))
+    _FIELDS[grid] = out
+    return out
+
+
+@njit(cache=True)
+def field_distance(field: np.ndarray, f: float, px: float, py: float) -> tuple[float, float]:
+    """Bilinear look-up of a :func:`distance_field`: ``(estimate, rigorous lower bound)`` (m);
+    ``(-1, -1)`` outside the map."""
+    h, w = field.shape
+    fx = px / f - 0.5
+    fy = py / f - 0.5
+    if px < 0.0 or py < 0.0 or px >= w * f or py >= h * f:
+        return -1.0, -1.0
+    fx = min(max(fx, 0.0), w - 1.0)
+    fy = min(max(fy, 0.0), h - 1.0)
+    ix = min(int(fx), w - 2)
+    iy = min(int(fy), h - 2)
+    ux = fx - ix
+    uy = fy - iy
+    v = ((1 - uy) * ((1 - ux) * field[iy, ix] + ux * field[iy, ix + 1])
+         + uy * ((1 - ux) * field[iy + 1, ix] + ux * field[iy + 1, ix + 1]))
+    return v, v - 0.92 * f
+
+
 @njit(cache=True)
 def local_density(blocked: np.ndarray, res: float, x: float, y: float, radius: float,
                   mpos: np.ndarray, mrad: np.ndarray) -> float:
@@ -359,7 +418,7 @@ def local_density(blocked: np.ndarray, res: float, x: float, y: float, radius: f
 
 
 @njit(cache=True)
-def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clearance,
+def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clearance, field, fres,
               disc_offsets, disc_radius, margin, mpos, mvel, mrad, predict_movers,
               path, target, goal, weights, params, mode, traj, terms, gap, admissible, scores, ttc):
     """Roll out, check and score every command in one pass (see the module docstring).
@@ -378,6 +437,7 @@ def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clea
     n = commands.shape[0]
     nd = disc_offsets.shape[0]
     nm = mpos.shape[0]
+    use_field = field.shape[0] > 1
     sigma_s, theta_max, cap, vmax = params[0], params[1], params[2], params[3]
     near, far, lookahead = params[4], params[5], params[6]
     mover_margin, mover_growth, rest_horizon, s_stop = params[7], params[8], params[9], params[10]
@@ -397,6 +457,10 @@ def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clea
             relevant[k, m] = d0 - mrad[m] - reach - mover_margin - mover_growth * t <= vmax * t + cap
     cur = np.empty(5)
     budget = np.empty(nd)
+    dx_ = np.empty(nd)
+    dy_ = np.empty(nd)
+    dd_ = np.empty(nd)
+    bound = disc_radius + np.abs(disc_offsets).max()
     npath = path.shape[0]
     cum = np.zeros(npath)
     for p in range(1, npath):
@@ -428,36 +492,53 @@ def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clea
             c = np.cos(cur[2])
             s = np.sin(cur[2])
             travel = abs(cur[3]) * dt
+            grow = mover_margin + mover_growth * t
+            dmax = -np.inf
             for j in range(nd):
                 px = cur[0] + disc_offsets[j] * c
                 py = cur[1] + disc_offsets[j] * s
+                dx_[j] = px
+                dy_[j] = py
                 # static gap; skipped while a rigorous lower bound keeps the disc beyond `far`
                 budget[j] -= travel * (1.0 + abs(disc_offsets[j]) * kappa)
                 if budget[j] > 0.0:
-                    d = far + budget[j] - disc_radius
+                    dj = far + budget[j] - disc_radius
                 else:
-                    val, low = static_distance(blocked, res, clearance, px, py, near)
-                    budget[j] = low - far
-                    d = val - disc_radius
-                # moving obstacles at the same future instant t (constant velocity)
-                for m in range(nm):
-                    if not relevant[k, m]:
-                        continue
-                    if predict_movers:
-                        qx = mpos[m, 0] + mvel[m, 0] * t - px
-                        qy = mpos[m, 1] + mvel[m, 1] * t - py
+                    if use_field:
+                        val, low = field_distance(field, fres, px, py)
                     else:
-                        qx = mpos[m, 0] - px
-                        qy = mpos[m, 1] - py
-                    # the mover's extra margin grows with the prediction time (its future is
-                    # uncertain); the gap is reported net of it, so S sees it too
-                    grow = mover_margin + mover_growth * t
-                    thr = d + mrad[m] + disc_radius + grow
-                    d2 = qx * qx + qy * qy
-                    if thr <= 0.0 or d2 < thr * thr:
-                        dm = np.sqrt(d2) - mrad[m] - disc_radius - grow
-                        if dm < d:
-                            d = dm
+                        val, low = static_distance(blocked, res, clearance, px, py, near)
+                    budget[j] = low - far
+                    dj = val - disc_radius
+                dd_[j] = dj
+                if dj > dmax:
+                    dmax = dj
+            # moving obstacles at the same future instant t (constant velocity); the mover's extra
+            # margin `grow` widens with the prediction time (its future is uncertain) and the gap
+            # is reported net of it, so S sees it too. A mover that cannot come closer than the
+            # largest disc gap so far (tested against the car's bounding circle) is skipped.
+            for m in range(nm):
+                if not relevant[k, m]:
+                    continue
+                if predict_movers:
+                    mx = mpos[m, 0] + mvel[m, 0] * t
+                    my = mpos[m, 1] + mvel[m, 1] * t
+                else:
+                    mx = mpos[m, 0]
+                    my = mpos[m, 1]
+                lim = dmax + mrad[m] + bound + grow
+                ex = mx - cur[0]
+                ey = my - cur[1]
+                if lim > 0.0 and ex * ex + ey * ey >= lim * lim:
+                    continue
+                for j in range(nd):
+                    qx = mx - dx_[j]
+                    qy = my - dy_[j]
+                    dm = np.sqrt(qx * qx + qy * qy) - mrad[m] - disc_radius - grow
+                    if dm < dd_[j]:
+                        dd_[j] = dm
+            for j in range(nd):
+                d = dd_[j]
                 if d < margin and ok:
                     ok = False
                     ttc[i] = t
@@ -572,6 +653,19 @@ def mover_discs(movers: MovingObstacles | None) -> tuple[np.ndarray, np.ndarray,
     """
     if movers is None or len(movers) == 0:
         return np.empty((0, 2)), np.empty((0, 2)), np.empty(0)
+    if (_DISC_CACHE and _DISC_CACHE[0] is movers and np.array_equal(_DISC_CACHE[1], movers.positions)
+            and np.array_equal(_DISC_CACHE[2], movers.velocities)):
+        return _DISC_CACHE[3]            # the same, unchanged snapshot again in this control step
+    out = _mover_discs(movers)
+    _DISC_CACHE[:] = [movers, movers.positions.copy(), movers.velocities.copy(), out]
+    return out
+
+
+#: the last snapshot covered by :func:`mover_discs`, its positions/velocities, and its discs
+_DISC_CACHE: list = []
+
+
+def _mover_discs(movers: MovingObstacles) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     hl = movers.half_extents[:, 0]
     hw = movers.half_extents[:, 1]
     rect = (hl > 0) & (hw > 0)
@@ -676,8 +770,9 @@ class _DWABase:
             goal3[:2] = np.asarray(goal, dtype=np.float64).reshape(2)
             goal3[2] = goal_radius
         commands = self.window(state)
+        field, fres = distance_field(grid)
         best = _evaluate(state, commands, self.config.steps, self._tail, self._limits, self.config.dt,
-                         grid.blocked, float(grid.resolution), grid.clearance, self._offsets,
+                         grid.blocked, float(grid.resolution), grid.clearance, field, fres, self._offsets,
                          self._disc_radius, float(self.config.safety_margin),
                          np.ascontiguousarray(mpos), np.ascontiguousarray(mvel),
                          np.ascontiguousarray(mrad), predict, path, target, goal3, weights, params,
