@@ -472,3 +472,41 @@ def _pretrain_value(model, demos: Demonstrations, epochs: int, batch_size: int, 
             total += float(batch_loss.detach()) * len(idx)
         history.append(total / obs_len(obs))
     return history
+
+
+def dagger(env_id: str, n_episodes: int, rounds: int = 2, seed: int = 0, config: dict[str, Any] | None = None,
+           expert=None, algo: str = "ppo", epochs: int = 50, initial_fraction: float = 0.5,
+           verbose: int = 0, **bc_kwargs: Any):
+    """Behaviour cloning with DAgger (Ross et al. 2011): a budget of ``n_episodes`` expert-labelled
+    episodes, the first ``initial_fraction`` of them driven by the expert, the rest split over
+    ``rounds`` rounds driven by the current clone (every visited state labelled by the expert);
+    the clone is retrained on the aggregate after each round.
+
+    Returns ``(model, demonstrations)``; ``model.bc_history["rounds"]`` lists the steps and the
+    clone's success rate (on its own driven episodes) per round. ``bc_kwargs`` go to
+    :func:`behaviour_clone`.
+    """
+    if rounds < 0:
+        raise ValueError(f"rounds must be >= 0, got {rounds}")
+    n_first = max(1, int(round(initial_fraction * n_episodes))) if rounds else int(n_episodes)
+    per_round = [(n_episodes - n_first) // rounds + (1 if r < (n_episodes - n_first) % rounds else 0)
+                 for r in range(rounds)] if rounds else []
+    parts = [collect_demonstrations(env_id, n_first, seed=seed, config=config, policy=expert)]
+    model = behaviour_clone(parts[0], algo=algo, epochs=epochs, seed=seed, **bc_kwargs)
+    log = [{"round": 0, "episodes": n_first, "steps": parts[0].n_steps,
+            "driver_success": parts[0].success_rate}]
+    next_seed = seed + n_first
+    for r, n in enumerate(per_round, start=1):
+        if n == 0:
+            continue
+        part = collect_demonstrations(env_id, n, seed=next_seed, config=config, policy=expert, driver=model)
+        next_seed += n
+        parts.append(part)
+        log.append({"round": r, "episodes": n, "steps": part.n_steps, "driver_success": part.success_rate})
+        if verbose:
+            print(f"DAgger round {r}: clone succeeded in {part.success_rate:.0%} of {n} episodes", flush=True)
+        model = behaviour_clone(Demonstrations.concatenate(parts), algo=algo, epochs=epochs, seed=seed,
+                                **bc_kwargs)
+    demos = Demonstrations.concatenate(parts)
+    model.bc_history["rounds"] = log
+    return model, demos
