@@ -13,6 +13,7 @@ _LAZY_EXPORTS: dict[str, str] = {
     "plot_learning_curves": "agents.training",
     "collect_demonstrations": "agents.imitation",
     "behaviour_clone": "agents.imitation",
+    "dagger": "agents.imitation",
     "Demonstrations": "agents.imitation",
 }
 

@@ -44,6 +44,10 @@ PPO_SEED = 20_000
 #: PPO fine-tuning settings: a smaller step size and clip range than from scratch, a
 #: frozen-actor warm-up for the critic, and the BC log-std (σ ≈ 0.2), so that the first updates
 #: refine the cloned behaviour instead of overwriting it.
+#: env configs by observation type (the same for every stage and policy)
+OBSERVATIONS = {"flat": None, "dict": {"observation": {"type": "dict"}}}
+#: the cloned network (larger than PPO's default: closed-loop success grew with it)
+BC_HYPERPARAMS = {"policy_kwargs": {"net_arch": {"pi": [256, 256], "vf": [256, 256]}}}
 FINETUNE_HYPERPARAMS = {"learning_rate": 1e-4, "clip_range": 0.1, "n_steps": 2048, "batch_size": 256,
                         "n_epochs": 5, "ent_coef": 0.0, "target_kl": 0.02}
 
@@ -70,62 +74,50 @@ def record(path: Path, section: str, name: str, value) -> dict:
     return results
 
 
-def evaluate_specs(specs: dict, env_id: str, n_episodes: int) -> dict[str, dict]:
-    """Evaluate policies with the expert helper's :func:`agents.evaluation.compare`.
+def evaluate_specs(specs: dict, env_id: str, n_episodes: int, config: dict | None):
+    """Evaluate policies on the same seeded episodes with :func:`agents.evaluation.compare`.
 
-    Returns name -> summary metrics (success rate, at-fault collisions, mean time to goal, ...).
+    Returns (name -> aggregate metrics: success rate, at-fault collisions, time to goal, ...; the
+    ``Comparison`` itself for its table, CSV and plots).
     """
     from agents.evaluation import compare
 
-    table = compare(specs, env_id, n_episodes=n_episodes, seed=EVAL_SEED)
-    return summaries_of(table)
-
-
-def summaries_of(table) -> dict[str, dict]:
-    """name -> {metric: value} from what ``compare`` returns."""
-    if isinstance(table, dict):
-        return {name: dict(row) if not hasattr(row, "summary") else dict(row.summary())
-                for name, row in table.items()}
-    raise TypeError(f"unexpected compare() result {type(table).__name__}")
+    comparison = compare(specs, env_id, n_episodes=n_episodes, seed=EVAL_SEED, config=config)
+    return {name: report.aggregates() for name, report in comparison.reports.items()}, comparison
 
 
 def stage_bc(args) -> None:
-    from agents.imitation import Demonstrations, behaviour_clone, collect_demonstrations
+    from agents.imitation import dagger
 
     for env_id in args.scenarios:
         name = short(env_id)
         work = args.work / name
         work.mkdir(parents=True, exist_ok=True)
-        demo_path = work / f"demos_{args.demos}.npz"
         t0 = time.perf_counter()
-        if demo_path.is_file():
-            demos = Demonstrations.load(demo_path)
-            collect_s = demos.meta.get("wall_s", float("nan"))
-        else:
-            demos = collect_demonstrations(env_id, args.demos, seed=DEMO_SEED)
-            demos.save(demo_path)
-            collect_s = time.perf_counter() - t0
-        print(f"[{name}] {demos.n_episodes} demos, {len(demos.observations)} steps, expert success "
-              f"{demos.success_rate:.0%} ({collect_s:.0f} s)", flush=True)
-        t0 = time.perf_counter()
-        model = behaviour_clone(demos, algo="ppo", epochs=args.bc_epochs, seed=0)
+        model, demos = dagger(env_id, args.demos, rounds=args.dagger_rounds, seed=DEMO_SEED,
+                              config=args.config,
+                              epochs=args.bc_epochs, hyperparams=BC_HYPERPARAMS, verbose=1)
         bc_s = time.perf_counter() - t0
+        demos.save(work / "demos.npz")
         model.save(work / "bc_model.zip")
+        print(f"[{name}] {demos.n_episodes} expert-labelled episodes ({demos.n_steps} steps, "
+              f"{args.dagger_rounds} DAgger rounds) and cloning in {bc_s:.0f} s", flush=True)
         hist = model.bc_history
         t0 = time.perf_counter()
         specs = {"expert": "expert", "bc": str(work / "bc_model.zip")}
-        table = evaluate_specs(specs, env_id, args.eval_episodes)
+        table, comparison = evaluate_specs(specs, env_id, args.eval_episodes, args.config)
         eval_s = time.perf_counter() - t0
         expert, bc = table["expert"], table["bc"]
         ratio = bc["success_rate"] / expert["success_rate"] if expert["success_rate"] > 0 else float("nan")
         results = record(args.out, "bc", name, {
-            "env_id": env_id, "demo_episodes": demos.n_episodes, "demo_steps": int(len(demos.observations)),
-            "demo_success_rate": demos.success_rate, "bc_epochs": args.bc_epochs,
+            "env_id": env_id, "config": args.config, "demo_episodes": demos.n_episodes,
+            "demo_steps": demos.n_steps, "dagger_rounds": hist.get("rounds"), "bc_epochs": args.bc_epochs,
+            "bc_hyperparams": BC_HYPERPARAMS,
             "bc_train_loss": hist["train_loss"], "bc_val_loss": hist["val_loss"],
             "bc_val_action_mse": hist["val_action_mse"], "bc_best_epoch": hist["best_epoch"],
             "eval_episodes": args.eval_episodes, "expert": expert, "bc": bc,
             "bc_over_expert_success": ratio, "goal_met": bool(ratio >= 0.9),
-            "wall_s": {"collect": collect_s, "behaviour_clone": bc_s, "evaluate": eval_s},
+            "wall_s": {"collect_and_clone": bc_s, "evaluate": eval_s},
         })
         print(f"[{name}] expert success {expert['success_rate']:.2f}, BC {bc['success_rate']:.2f} "
               f"(ratio {ratio:.2f}); BC {bc_s:.0f} s", flush=True)
@@ -157,6 +149,7 @@ def run_ppo(args, run: str, init, vf_warmup: int, hyperparams, stop=None) -> Non
     log_dir = args.work / name / run
     t0 = time.perf_counter()
     model = train("ppo", FINETUNE_ENV, args.ppo_steps, n_envs=args.n_envs, seed=PPO_SEED, log_dir=log_dir,
+                  config=args.config,
                   init=init, vf_warmup_steps=vf_warmup, hyperparams=hyperparams, eval_freq=args.eval_freq,
                   n_eval_episodes=args.curve_episodes, checkpoint_freq=100_000, callback_after_eval=stop,
                   vec_env=args.vec_env, progress_bar=False, verbose=0)
@@ -185,7 +178,7 @@ def stage_finetune(args) -> None:
     bc_path = args.work / name / "bc_model.zip"
     if not bc_path.is_file():
         raise SystemExit(f"{bc_path} missing: run --stage bc first")
-    env = make_env(FINETUNE_ENV)
+    env = make_env(FINETUNE_ENV, args.config)
     dt = float(env.unwrapped.dt) if hasattr(env.unwrapped, "dt") else 0.1
     bc = load_policy(bc_path, env)
     env.close()
@@ -208,11 +201,14 @@ def stage_compare(args) -> None:
             if path.is_file():
                 specs[label] = str(path)
         t0 = time.perf_counter()
-        table = evaluate_specs(specs, env_id, args.eval_episodes)
+        table, comparison = evaluate_specs(specs, env_id, args.eval_episodes, args.config)
+        comparison.to_csv(args.out.with_name(f"{args.out.stem}_compare_{name}.csv"))
+        comparison.plot(args.out.parent / f"{args.out.stem}_compare")
+        (args.out.with_name(f"{args.out.stem}_compare_{name}.txt")).write_text(comparison.table() + "\n")
+        print(comparison.table(), flush=True)
         record(args.out, "compare", name, {"env_id": env_id, "eval_episodes": args.eval_episodes,
                                            "eval_seed": EVAL_SEED, "table": table,
                                            "wall_s": time.perf_counter() - t0})
-        print(f"[{name}] " + json.dumps(table, default=float), flush=True)
 
 
 def plot_bc_losses(bc: dict, path: Path) -> None:
@@ -254,7 +250,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--stage", choices=("bc", "scratch", "finetune", "compare", "all"), default="all")
     parser.add_argument("--quick", action="store_true", help="tiny budgets (smoke run)")
     parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
-    parser.add_argument("--demos", type=int, default=200, help="expert episodes for BC (goal: <= 200)")
+    parser.add_argument("--demos", type=int, default=200,
+                        help="expert-labelled episodes for BC, DAgger rounds included (goal: <= 200)")
+    parser.add_argument("--dagger-rounds", type=int, default=3,
+                        help="DAgger rounds (0: plain BC from expert-driven episodes only)")
+    parser.add_argument("--obs", choices=tuple(OBSERVATIONS), default="flat",
+                        help="observation type (config observation.type) for every stage")
     parser.add_argument("--bc-epochs", type=int, default=60)
     parser.add_argument("--eval-episodes", type=int, default=100)
     parser.add_argument("--ppo-steps", type=int, default=1_000_000)
@@ -269,6 +270,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--work", type=Path, default=ROOT / "runs" / "bench_rl")
     parser.add_argument("--out", type=Path, default=RESULTS / "rl.json")
     args = parser.parse_args(argv)
+    args.config = OBSERVATIONS[args.obs]
     if args.quick:
         args.demos, args.bc_epochs, args.eval_episodes = 4, 3, 3
         args.ppo_steps, args.vf_warmup, args.eval_freq, args.curve_episodes = 4096, 1024, 2048, 2

@@ -89,8 +89,8 @@ plt.show()"""),
 baseline and the learned policies (given as `.zip` paths, loaded with `load_policy`)."""),
     ("code", """specs = {"expert": "expert", "classic": "classic", "bc": str(RUNS / "bc_model.zip"),
          "ppo": str(RUNS / "ppo" / "final_model.zip"), "ppo+bc": str(RUNS / "ppo_bc" / "final_model.zip")}
-table = compare(specs, ENV_ID, n_episodes=N_EVAL, seed=1000)
-table"""),
+comparison = compare(specs, ENV_ID, n_episodes=N_EVAL, seed=1000)
+print(comparison.table())"""),
     ("md", """A saved model reloads for use outside `compare`:"""),
     ("code", """env = gym.make(ENV_ID)
 policy = load_policy(RUNS / "ppo_bc" / "final_model.zip", env)
