@@ -41,7 +41,7 @@ from numba import njit
 from planners.geometry import supercover
 from planners.grid import GridMap
 from planners.result import PlanResult
-from planners.search._heap import heap_pop, heap_push
+from planners.search._heap import heap4_pop, heap4_push
 from planners.search.jump_points import JumpPointSelection, select_jump_points
 from planners.search.meeting_node import MeetingNode, find_meeting_node
 from planners.search.neighbourhoods import MOVES_8, MOVES_24, move_costs
@@ -160,11 +160,11 @@ def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float, by:
     return np.sqrt(qx * qx + qy * qy)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _piecewise_h(x: float, y: float, wp: np.ndarray, prog: np.ndarray, rem: np.ndarray, backward: bool,
                  iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray,
                  sx: float, sy: float, lx: float, ly: float, inv_l2: float,
-                 kind: int, weight: float, beta: float, dspan: float) -> float:
+                 kind: int, weight: float, beta: float, dspan: float, balanced: bool) -> float:
     """H_i(n) = H(n) + C_i(n) (Eq. 6) for one side of the search.
 
     ``t`` is the foot point of n on S→G (Eq. 4's projection; 0 at S, 1 at G). ``H`` is the base
@@ -173,9 +173,14 @@ def _piecewise_h(x: float, y: float, wp: np.ndarray, prog: np.ndarray, rem: np.n
     The piecewise intervals ``iv`` = (S, J1, …, Jk, G) with progress ``ivt`` each have their own
     safety band ``iveps``; C_i is the penalty term (Eq. 5) on the distance to interval i's segment.
     """
+    m = wp.shape[0]
+    if balanced:
+        # exact mode: the average potential (h(n, target) - h(n, root)) / 2 of each side; the two
+        # sides' keys then sum to a lower bound on any S-G path through both frontiers
+        return 0.5 * (_norm(kind, x - wp[m - 1, 0], y - wp[m - 1, 1])
+                      - _norm(kind, x - wp[0, 0], y - wp[0, 1]))
     t = ((x - sx) * lx + (y - sy) * ly) * inv_l2
     p = 1.0 - t if backward else t
-    m = wp.shape[0]
     i = 1
     while i < m - 1 and prog[i] <= p:
         i += 1
@@ -193,16 +198,10 @@ def _piecewise_h(x: float, y: float, wp: np.ndarray, prog: np.ndarray, rem: np.n
 
 
 # ----------------------------------------------------------------------------- the search
-@njit(cache=True)
-def _grow(keys: np.ndarray, ties: np.ndarray, nodes: np.ndarray):
-    n = keys.shape[0]
-    k2 = np.empty(2 * n, np.float64)
-    t2 = np.empty(2 * n, np.float64)
-    n2 = np.empty(2 * n, np.int64)
-    k2[:n] = keys
-    t2[:n] = ties
-    n2[:n] = nodes
-    return k2, t2, n2
+_EMPTY_PATH = np.empty((0, 2), np.int64)
+#: ties toward larger G folded into the open-list key, ``F - TIE_EPS·G`` (as in ``astar``): the
+#: exact mode's cost is then optimal to a relative 2^-30.
+TIE_EPS = 2.0**-30
 
 
 @njit(cache=True)
@@ -220,16 +219,17 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
             wpf: np.ndarray, progf: np.ndarray, remf: np.ndarray,
             wpb: np.ndarray, progb: np.ndarray, remb: np.ndarray,
             iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray,
-            weight: float, beta: float, dspan: float, cardinality: bool,
+            weight: float, beta: float, dspan: float, alternation: int,
             g_f: np.ndarray, g_b: np.ndarray, par_f: np.ndarray, par_b: np.ndarray,
             mark_f: np.ndarray, mark_b: np.ndarray, base: int,
-            kf: np.ndarray, tf: np.ndarray, nf: np.ndarray,
-            kb: np.ndarray, tb: np.ndarray, nb: np.ndarray):
+            kf: np.ndarray, nf: np.ndarray, kb: np.ndarray, nb: np.ndarray):
     """Forward (from S) and, if ``bidirectional``, backward (from G) best-first search.
 
     ``mark[n] < base``: unseen on that side; ``== base``: open; ``== base + 1``: closed. Buffers are
     reused across queries (``base`` grows by 2 per query), so nothing of size h·w is cleared.
-    Returns ``(path, cost, expanded, generated, meet, heaps...)``.
+    Returns ``(path, cost, expanded, generated, meet_u, meet_v, overflow)``; ``overflow`` means an
+    open list ran out of room (the caller grows it and runs the query again; growing inside the
+    loop would make numba reload the arrays at every access and cost a factor of ~3).
     """
     sx = float(s % w)
     sy = float(s // w)
@@ -239,13 +239,15 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
     inv_l2 = 1.0 / l2 if l2 > 0.0 else 0.0
     opened = base
     closed = base + 1
+    offs = moves[:, 1] * w + moves[:, 0]        # flat index offset of each move
+    balanced = exact and bidirectional
     # roots: S on the forward side, G on the backward side (each closed at its first expansion)
     g_f[s] = 0.0
     par_f[s] = s
     mark_f[s] = opened
     hs = _piecewise_h(sx, sy, wpf, progf, remf, False, iv, ivt, iveps, sx, sy, lx, ly, inv_l2,
-                      kind, weight, beta, dspan)
-    size_f = heap_push(kf, tf, nf, 0, hs, hs, s)
+                      kind, weight, beta, dspan, balanced)
+    size_f = heap4_push(kf, nf, 0, hs, s)
     size_b = 0
     generated = 1
     if bidirectional:
@@ -253,38 +255,40 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
         par_b[goal] = goal
         mark_b[goal] = opened
         hg = _piecewise_h(float(goal % w), float(goal // w), wpb, progb, remb, True,
-                          iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan)
-        size_b = heap_push(kb, tb, nb, 0, hg, hg, goal)
+                          iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan, balanced)
+        size_b = heap4_push(kb, nb, 0, hg, goal)
         generated += 1
     expanded = 0
     best = np.inf          # μ: cost of the best S–G connection seen so far
     meet_u = -1            # the connection is meet_u (forward side) -> meet_v (backward side)
     meet_v = -1
-    top_f = 0.0
-    top_b = 0.0
+    top_f = -np.inf
+    top_b = -np.inf
     side = 0
     while True:
         if not bidirectional:
             forward = True
-        elif cardinality:
+        elif alternation == 1:
             forward = size_f <= size_b     # Pohl's cardinality rule: grow the smaller frontier
         else:
             forward = side == 0            # strict alternation
         if forward:
             if size_f == 0:
                 break
-            top_f, u, size_f = heap_pop(kf, tf, nf, size_f)
+            top_f = kf[0]
+            u, size_f = heap4_pop(kf, nf, size_f)
             if mark_f[u] == closed:
                 continue
         else:
             if size_b == 0:
                 break
-            top_b, u, size_b = heap_pop(kb, tb, nb, size_b)
+            top_b = kb[0]
+            u, size_b = heap4_pop(kb, nb, size_b)
             if mark_b[u] == closed:
                 continue
         if bidirectional:
             side = 1 - side
-        if exact and bidirectional and best <= max(top_f, top_b):
+        if balanced and best <= top_f + top_b:
             break          # the bidirectional bound: no cheaper connection can exist
         expanded += 1
         ux = u % w
@@ -308,7 +312,7 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
             for k in range(nmoves):
                 if not (bits >> k) & 1:
                     continue
-                v = u + moves[k, 1] * w + moves[k, 0]
+                v = u + offs[k]
                 ng = gu + costs[k]
                 if bidirectional and mark_b[v] >= opened:
                     if not exact and mark_b[v] == closed:
@@ -330,10 +334,11 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
                         meet_u = v
                         meet_v = v
                     hv = _piecewise_h(float(v % w), float(v // w), wpf, progf, remf, False,
-                                      iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan)
+                                      iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan,
+                                      balanced)
                     if size_f >= kf.shape[0]:
-                        kf, tf, nf = _grow(kf, tf, nf)
-                    size_f = heap_push(kf, tf, nf, size_f, ng + hv, hv, v)
+                        return _EMPTY_PATH, np.inf, expanded, generated, -1, -1, True   # heap full
+                    size_f = heap4_push(kf, nf, size_f, ng + hv - TIE_EPS * ng, v)
                     generated += 1
             if met:
                 break
@@ -376,16 +381,16 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
                         meet_u = v
                         meet_v = v
                     hv = _piecewise_h(float(vx), float(vy), wpb, progb, remb, True,
-                                      iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan)
+                                      iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan,
+                                      balanced)
                     if size_b >= kb.shape[0]:
-                        kb, tb, nb = _grow(kb, tb, nb)
-                    size_b = heap_push(kb, tb, nb, size_b, ng + hv, hv, v)
+                        return _EMPTY_PATH, np.inf, expanded, generated, -1, -1, True
+                    size_b = heap4_push(kb, nb, size_b, ng + hv - TIE_EPS * ng, v)
                     generated += 1
             if met:
                 break
     if meet_u < 0:
-        return (np.empty((0, 2), np.int64), np.inf, expanded, generated, -1, -1,
-                kf, tf, nf, kb, tb, nb)
+        return _EMPTY_PATH, np.inf, expanded, generated, -1, -1, False
     # path: S ... meet_u (forward parents), then meet_v ... G (backward parents)
     nf_len = _chain_length(par_f, meet_u, s)
     nb_len = 0
@@ -405,7 +410,7 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
             path[i, 0] = v % w
             path[i, 1] = v // w
             v = par_b[v]
-    return path, best, expanded, generated, meet_u, meet_v, kf, tf, nf, kb, tb, nb
+    return path, best, expanded, generated, meet_u, meet_v, False
 
 
 # ----------------------------------------------------------------------------- workspace
@@ -420,9 +425,13 @@ class _Workspace:
         self.mark_f = np.zeros(n, np.int64)
         self.mark_b = np.zeros(n, np.int64)
         self.base = 2
-        cap = 1 << 14
-        self.heap_f = (np.empty(cap, np.float64), np.empty(cap, np.float64), np.empty(cap, np.int64))
-        self.heap_b = (np.empty(cap, np.float64), np.empty(cap, np.float64), np.empty(cap, np.int64))
+        self.heap_f = self.heap_b = ()
+        self.grow_heaps(2 * n + 64)
+
+    def grow_heaps(self, cap: int) -> None:
+        """(Re)allocate both open lists with room for ``cap`` entries each."""
+        self.heap_f = (np.empty(cap, np.float64), np.empty(cap, np.int32))
+        self.heap_b = (np.empty(cap, np.float64), np.empty(cap, np.int32))
 
     def next_base(self) -> int:
         self.base += 2
@@ -456,7 +465,7 @@ def _waypoints(points: list[tuple[int, int]], progress: np.ndarray,
     return wp, prog, rem
 
 
-def _progress(cells: list[tuple[int, int]], start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray:
+def _progress(cells, start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray:
     """Projection parameter t of each cell on S→G (0 at S, 1 at G)."""
     d = np.subtract(goal, start).astype(np.float64)
     l2 = float(d @ d)
@@ -475,12 +484,10 @@ def _intervals(s: tuple[int, int], g: tuple[int, int], jumps: list[tuple[int, in
     iv = np.array(pts, np.float64)
     ivt = _progress(pts, s, g)
     iveps = np.full(len(pts) - 1, epsilon)
-    if selection is not None and selection.runs:
-        mids = [(np.add(a, b) / 2.0) for a, b in selection.flanks]
-        t_run = _progress([tuple(m) for m in mids], s, g)
-        for t, d1 in zip(t_run, selection.d1, strict=True):
-            i = int(np.clip(np.searchsorted(ivt, t, side="right") - 1, 0, len(iveps) - 1))
-            iveps[i] = max(iveps[i], epsilon + 0.5 * d1)
+    if selection is not None and len(selection.runs):
+        t_run = _progress(selection.flanks.mean(axis=1), s, g)         # each run's centre on S→G
+        which = np.clip(np.searchsorted(ivt, t_run, side="right") - 1, 0, len(iveps) - 1)
+        np.maximum.at(iveps, which, epsilon + 0.5 * selection.d1)
     return iv, ivt, iveps
 
 
@@ -618,16 +625,18 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     moves = MOVES_24
     costs = move_costs(MOVES_24)
     ws = _workspace(grid.height * grid.width)
-    base = ws.next_base()
-    out = _search(mask, grid.height, grid.width, moves, costs, nbh,
-                  s[1] * grid.width + s[0], g[1] * grid.width + g[0], bidirectional, exact, kind,
-                  wpf, progf, remf, wpb, progb, remb, iv, ivt, iveps,
-                  weight, beta, float(opt["d_cap"]) - float(opt["epsilon"]),
-                  opt["alternation"] == "cardinality",
-                  ws.g_f, ws.g_b, ws.par_f, ws.par_b, ws.mark_f, ws.mark_b, base,
-                  *ws.heap_f, *ws.heap_b)
-    path, cost, expanded, generated, meet_u, meet_v = out[:6]
-    ws.heap_f, ws.heap_b = out[6:9], out[9:12]
+    while True:
+        out = _search(mask, grid.height, grid.width, moves, costs, nbh,
+                      s[1] * grid.width + s[0], g[1] * grid.width + g[0], bidirectional, exact, kind,
+                      wpf, progf, remf, wpb, progb, remb, iv, ivt, iveps,
+                      weight, beta, float(opt["d_cap"]) - float(opt["epsilon"]),
+                      ALTERNATIONS.index(opt["alternation"]),
+                      ws.g_f, ws.g_b, ws.par_f, ws.par_b, ws.mark_f, ws.mark_b, ws.next_base(),
+                      *ws.heap_f, *ws.heap_b)
+        path, cost, expanded, generated, meet_u, meet_v, overflow = out
+        if not overflow:
+            break
+        ws.grow_heaps(2 * len(ws.heap_f[0]))     # rare: the buffers stay grown for later queries
     dt = time.perf_counter() - t0
     if len(path) == 0:
         return PlanResult.failure(f"no path from {s} to {g}: the goal is not reachable", method=name,
