@@ -8,6 +8,10 @@ import importlib
 #: public name -> module defining it, imported on first use so that ``import agents`` (and
 #: ``bjadwa demo``) needs neither torch nor stable-baselines3 (the ``rl`` extra).
 _LAZY_EXPORTS: dict[str, str] = {
+    "ExpertPolicy": "agents.expert",
+    "ClassicPolicy": "agents.expert",
+    "evaluate": "agents.evaluation",
+    "compare": "agents.evaluation",
     "train": "agents.training",
     "load_policy": "agents.training",
     "plot_learning_curves": "agents.training",
