@@ -231,3 +231,32 @@ def test_dict_observations_clone_save_and_fine_tune(tmp_path):
                   config=config, init=model, hyperparams={**TINY_PPO, **arch}, eval_freq=0, checkpoint_freq=0,
                   progress_bar=False, verbose=0)
     assert tuned.observation_space == model.observation_space
+
+
+@pytest.fixture(scope="module")
+def crossing_expert_demos() -> Demonstrations:
+    pytest.importorskip("agents.expert")
+    return collect_demonstrations("bjadwa/Crossing-v0", n_episodes=4, seed=0)  # ExpertPolicy by default
+
+
+def test_expert_demonstrations_clone_and_compare_beside_the_expert(tmp_path, crossing_expert_demos):
+    demos = crossing_expert_demos
+    assert demos.meta["policy"] == "ExpertPolicy" and demos.n_episodes == 4
+    assert demos.success_rate > 0  # the expert reaches the goal
+    model = behaviour_clone(demos, epochs=30, seed=0, held_out=0.25, batch_size=64, learning_rate=3e-3,
+                            hyperparams={"policy_kwargs": {"net_arch": {"pi": [64, 64], "vf": [64, 64]}}})
+    h = model.bc_history
+    assert h["train_loss"][-1] < 0.5 * h["train_loss"][0]
+    _, held_out = demos.split(0.25, seed=0)
+    pred, _ = model.predict(held_out.observations, deterministic=True)
+    # on an episode it never saw, the clone's actions are much closer to the expert's than the
+    # best constant guess (the training actions' mean) is
+    baseline = float(np.mean((held_out.actions - demos.split(0.25, seed=0)[0].actions.mean(axis=0)) ** 2))
+    assert float(np.mean((pred - held_out.actions) ** 2)) < 0.5 * baseline
+    model.save(tmp_path / "bc.zip")
+    from agents.evaluation import compare
+
+    comparison = compare({"expert": "expert", "bc": str(tmp_path / "bc.zip")}, "bjadwa/Crossing-v0",
+                         n_episodes=1, seed=50)
+    assert set(comparison.reports) == {"expert", "bc"}
+    assert "bc" in comparison.table() and "expert" in comparison.table()
