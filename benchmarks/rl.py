@@ -190,6 +190,28 @@ def stage_finetune(args) -> None:
             stop=stop)
 
 
+def stage_throughput(args) -> None:
+    """PPO training throughput (env steps per second, learning included) per VecEnv type and
+    torch thread count, on Oncoming with ``--n-envs`` envs, no evaluation or checkpoints."""
+    import tempfile
+
+    from agents.training import train
+
+    steps = 4096 if args.quick else 32_768
+    for vec_env, threads in (("subproc", 1), ("dummy", 1), ("subproc", None), ("dummy", None)):
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            train("ppo", FINETUNE_ENV, steps, n_envs=args.n_envs, seed=0, log_dir=tmp, config=args.config,
+                  eval_freq=0, checkpoint_freq=0, vec_env=vec_env, torch_threads=threads, progress_bar=False,
+                  verbose=0)
+            wall = time.perf_counter() - t0
+        label = f"{vec_env}, torch threads {'default' if threads is None else threads}"
+        record(args.out, "throughput", label, {"vec_env": vec_env, "torch_threads": threads,
+                                              "steps": steps, "n_envs": args.n_envs, "wall_s": wall,
+                                              "steps_per_s": steps / wall})
+        print(f"[throughput] {label}: {steps / wall:.0f} steps/s", flush=True)
+
+
 def stage_compare(args) -> None:
     for env_id in args.scenarios:
         name = short(env_id)
@@ -247,7 +269,8 @@ def plot_curves(args, results: dict) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--stage", choices=("bc", "scratch", "finetune", "compare", "all"), default="all")
+    parser.add_argument("--stage", choices=("bc", "scratch", "finetune", "compare", "throughput", "all"),
+                        default="all")
     parser.add_argument("--quick", action="store_true", help="tiny budgets (smoke run)")
     parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
     parser.add_argument("--demos", type=int, default=200,
@@ -278,7 +301,8 @@ def main(argv: list[str] | None = None) -> int:
         args.out = args.work / "rl_quick.json"  # smoke results stay out of benchmarks/results
     command = " ".join(["python", "benchmarks/rl.py", *(sys.argv[1:] if argv is None else argv)])
     stages = ("bc", "scratch", "finetune", "compare") if args.stage == "all" else (args.stage,)
-    run = {"bc": stage_bc, "scratch": stage_scratch, "finetune": stage_finetune, "compare": stage_compare}
+    run = {"bc": stage_bc, "scratch": stage_scratch, "finetune": stage_finetune, "compare": stage_compare,
+           "throughput": stage_throughput}
     for stage in stages:
         t0 = time.perf_counter()
         run[stage](args)
