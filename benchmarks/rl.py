@@ -212,6 +212,13 @@ def stage_throughput(args) -> None:
         print(f"[throughput] {label}: {steps / wall:.0f} steps/s", flush=True)
 
 
+def scenario_config(args, name: str):
+    """The env config the scenario's clone was trained with (recorded by the bc stage), else
+    ``--obs``'s: every policy of a scenario is evaluated on the same config."""
+    bc = load_results(args.out).get("bc", {}).get(name)
+    return bc["config"] if bc and "config" in bc else args.config
+
+
 def stage_compare(args) -> None:
     for env_id in args.scenarios:
         name = short(env_id)
@@ -223,12 +230,14 @@ def stage_compare(args) -> None:
             if path.is_file():
                 specs[label] = str(path)
         t0 = time.perf_counter()
-        table, comparison = evaluate_specs(specs, env_id, args.eval_episodes, args.config)
+        config = scenario_config(args, name)
+        table, comparison = evaluate_specs(specs, env_id, args.eval_episodes, config)
         comparison.to_csv(args.out.with_name(f"{args.out.stem}_compare_{name}.csv"))
         comparison.plot(args.out.parent / f"{args.out.stem}_compare")
         (args.out.with_name(f"{args.out.stem}_compare_{name}.txt")).write_text(comparison.table() + "\n")
         print(comparison.table(), flush=True)
-        record(args.out, "compare", name, {"env_id": env_id, "eval_episodes": args.eval_episodes,
+        record(args.out, "compare", name, {"env_id": env_id, "config": config,
+                                           "eval_episodes": args.eval_episodes,
                                            "eval_seed": EVAL_SEED, "table": table,
                                            "wall_s": time.perf_counter() - t0})
 
