@@ -141,7 +141,7 @@ def reached_expert(success_rate: float, time_to_goal: float, dt: float):
     return ReachedExpert()
 
 
-def run_ppo(args, run: str, init, vf_warmup: int, hyperparams, stop=None) -> None:
+def run_ppo(args, run: str, init, vf_warmup: int, hyperparams, config, stop=None) -> None:
     """Train PPO on :data:`FINETUNE_ENV` and record wall time, throughput and the learning curve."""
     from agents.training import read_learning_curve, train
 
@@ -149,8 +149,8 @@ def run_ppo(args, run: str, init, vf_warmup: int, hyperparams, stop=None) -> Non
     log_dir = args.work / name / run
     t0 = time.perf_counter()
     model = train("ppo", FINETUNE_ENV, args.ppo_steps, n_envs=args.n_envs, seed=PPO_SEED, log_dir=log_dir,
-                  config=args.config,
-                  init=init, vf_warmup_steps=vf_warmup, hyperparams=hyperparams, eval_freq=args.eval_freq,
+                  config=config, init=init, vf_warmup_steps=vf_warmup, hyperparams=hyperparams,
+                  eval_freq=args.eval_freq,
                   n_eval_episodes=args.curve_episodes, checkpoint_freq=100_000, callback_after_eval=stop,
                   vec_env=args.vec_env, progress_bar=False, verbose=0)
     wall = time.perf_counter() - t0
@@ -159,7 +159,7 @@ def run_ppo(args, run: str, init, vf_warmup: int, hyperparams, stop=None) -> Non
         "env_id": FINETUNE_ENV, "budget_timesteps": args.ppo_steps, "timesteps": int(model.num_timesteps),
         "stopped_early": bool(model.num_timesteps < args.ppo_steps), "n_envs": args.n_envs,
         "vec_env": args.vec_env, "wall_s": wall, "steps_per_s": model.num_timesteps / wall,
-        "hyperparams": hyperparams, "vf_warmup_steps": vf_warmup,
+        "hyperparams": hyperparams, "vf_warmup_steps": vf_warmup, "config": config,
         "curve": {k: v.tolist() for k, v in curve.items()},
     })
     print(f"[{run}] {model.num_timesteps} steps in {wall:.0f} s; last eval success "
@@ -168,7 +168,8 @@ def run_ppo(args, run: str, init, vf_warmup: int, hyperparams, stop=None) -> Non
 
 
 def stage_scratch(args) -> None:
-    run_ppo(args, "ppo_scratch", init=None, vf_warmup=0, hyperparams=None)
+    run_ppo(args, "ppo_scratch", init=None, vf_warmup=0, hyperparams=None,
+            config=scenario_config(args, short(FINETUNE_ENV)))
 
 
 def stage_finetune(args) -> None:
@@ -178,7 +179,8 @@ def stage_finetune(args) -> None:
     bc_path = args.work / name / "bc_model.zip"
     if not bc_path.is_file():
         raise SystemExit(f"{bc_path} missing: run --stage bc first")
-    env = make_env(FINETUNE_ENV, args.config)
+    config = scenario_config(args, name)
+    env = make_env(FINETUNE_ENV, config)
     dt = float(env.unwrapped.dt) if hasattr(env.unwrapped, "dt") else 0.1
     bc = load_policy(bc_path, env)
     env.close()
@@ -187,7 +189,7 @@ def stage_finetune(args) -> None:
     if expert and args.stop_at_expert:
         stop = reached_expert(expert["success_rate"], expert["time_to_goal"], dt)
     run_ppo(args, "ppo_bc", init=bc, vf_warmup=args.vf_warmup, hyperparams=FINETUNE_HYPERPARAMS,
-            stop=stop)
+            config=config, stop=stop)
 
 
 def stage_throughput(args) -> None:
