@@ -277,10 +277,57 @@ def plot_curves(args, results: dict) -> None:
     plt.close(fig)
 
 
+def _pct(v: float) -> str:
+    return "—" if v is None or v != v else f"{100 * v:.0f} %"
+
+
+def _num(v: float, fmt: str = ".1f") -> str:
+    return "—" if v is None or v != v else format(v, fmt)
+
+
+def stage_report(args) -> None:
+    """Print the README's markdown tables from the JSON results."""
+    results = load_results(args.out)
+    lines = ["| scenario | obs | expert-labelled episodes (DAgger rounds) | expert success | BC success | "
+             "BC / expert | goal ≥ 0.9 | collect + clone |", "|---|---|---|---|---|---|---|---|"]
+    extra = load_results(args.out.with_name("rl_bc_plain.json")).get("bc", {})
+    for label, bc_all in (("", results.get("bc", {})), (" (plain BC)", extra)):
+        for name, row in bc_all.items():
+            obs = (row.get("config") or {}).get("observation", {}).get("type", "flat")
+            rounds = len(row.get("dagger_rounds") or [1]) - 1
+            lines.append(f"| {name}{label} | {obs} | {row['demo_episodes']} ({rounds}) | "
+                         f"{_pct(row['expert']['success_rate'])} | {_pct(row['bc']['success_rate'])} | "
+                         f"{_num(row['bc_over_expert_success'], '.2f')} | "
+                         f"{'yes' if row['goal_met'] else 'no'} | "
+                         f"{row['wall_s']['collect_and_clone']:.0f} s |")
+    print("\n".join(lines) + "\n")
+    lines = ["| run | steps | wall | steps/s | last eval success | last eval mean length (steps) |",
+             "|---|---|---|---|---|---|"]
+    for run, row in results.get("ppo", {}).items():
+        c = row["curve"]
+        lines.append(f"| {run} | {row['timesteps']:,} | {row['wall_s']:.0f} s | {row['steps_per_s']:.0f} | "
+                     f"{_pct(c['success_rate'][-1])} | {_num(c['mean_length'][-1], '.0f')} |")
+    print("\n".join(lines) + "\n")
+    for cmp in results.get("compare", {}).values():
+        lines = [f"**{cmp['env_id']}** ({cmp['eval_episodes']} episodes, seeds {cmp['eval_seed']}+i)", "",
+                 "| policy | success | at-fault | timeout | time to goal (s) | speed mean (m/s) | "
+                 "yaw-rate std | jerk rms | min clearance (m) | ms/step |", "|---" * 10 + "|"]
+        for policy, a in cmp["table"].items():
+            lines.append(f"| {policy} | {_pct(a['success_rate'])} | {_pct(a['at_fault_rate'])} | "
+                         f"{_pct(a['timeout_rate'])} | {_num(a['time_to_goal'])} | "
+                         f"{_num(a['speed_mean'], '.2f')} | "
+                         f"{_num(a['angular_velocity_std'], '.3f')} | {_num(a['jerk_rms'], '.2f')} | "
+                         f"{_num(a['min_clearance'], '.2f')} | {_num(a['plan_ms'], '.2f')} |")
+        print("\n".join(lines) + "\n")
+    for label, row in results.get("throughput", {}).items():
+        print(f"| {label} | {row['steps_per_s']:.0f} |")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--stage", choices=("bc", "scratch", "finetune", "compare", "throughput", "all"),
+    parser.add_argument("--stage", choices=("bc", "scratch", "finetune", "compare", "throughput", "report",
+                                            "all"),
                         default="all")
     parser.add_argument("--quick", action="store_true", help="tiny budgets (smoke run)")
     parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
@@ -313,10 +360,12 @@ def main(argv: list[str] | None = None) -> int:
     command = " ".join(["python", "benchmarks/rl.py", *(sys.argv[1:] if argv is None else argv)])
     stages = ("bc", "scratch", "finetune", "compare") if args.stage == "all" else (args.stage,)
     run = {"bc": stage_bc, "scratch": stage_scratch, "finetune": stage_finetune, "compare": stage_compare,
-           "throughput": stage_throughput}
+           "throughput": stage_throughput, "report": stage_report}
     for stage in stages:
         t0 = time.perf_counter()
         run[stage](args)
+        if stage == "report":
+            continue
         record(args.out, "stage_wall_s", stage, time.perf_counter() - t0)
         record(args.out, "commands", stage, command)
     return 0
