@@ -44,6 +44,10 @@ PPO_SEED = 20_000
 #: PPO fine-tuning settings: a smaller step size and clip range than from scratch, a
 #: frozen-actor warm-up for the critic, and the BC log-std (σ ≈ 0.2), so that the first updates
 #: refine the cloned behaviour instead of overwriting it.
+#: env configs by observation type (the same for every stage and policy)
+OBSERVATIONS = {"flat": None, "dict": {"observation": {"type": "dict"}}}
+#: the cloned network (larger than PPO's default: closed-loop success grew with it)
+BC_HYPERPARAMS = {"policy_kwargs": {"net_arch": {"pi": [256, 256], "vf": [256, 256]}}}
 FINETUNE_HYPERPARAMS = {"learning_rate": 1e-4, "clip_range": 0.1, "n_steps": 2048, "batch_size": 256,
                         "n_epochs": 5, "ent_coef": 0.0, "target_kl": 0.02}
 
@@ -70,62 +74,50 @@ def record(path: Path, section: str, name: str, value) -> dict:
     return results
 
 
-def evaluate_specs(specs: dict, env_id: str, n_episodes: int) -> dict[str, dict]:
-    """Evaluate policies with the expert helper's :func:`agents.evaluation.compare`.
+def evaluate_specs(specs: dict, env_id: str, n_episodes: int, config: dict | None):
+    """Evaluate policies on the same seeded episodes with :func:`agents.evaluation.compare`.
 
-    Returns name -> summary metrics (success rate, at-fault collisions, mean time to goal, ...).
+    Returns (name -> aggregate metrics: success rate, at-fault collisions, time to goal, ...; the
+    ``Comparison`` itself for its table, CSV and plots).
     """
     from agents.evaluation import compare
 
-    table = compare(specs, env_id, n_episodes=n_episodes, seed=EVAL_SEED)
-    return summaries_of(table)
-
-
-def summaries_of(table) -> dict[str, dict]:
-    """name -> {metric: value} from what ``compare`` returns."""
-    if isinstance(table, dict):
-        return {name: dict(row) if not hasattr(row, "summary") else dict(row.summary())
-                for name, row in table.items()}
-    raise TypeError(f"unexpected compare() result {type(table).__name__}")
+    comparison = compare(specs, env_id, n_episodes=n_episodes, seed=EVAL_SEED, config=config)
+    return {name: report.aggregates() for name, report in comparison.reports.items()}, comparison
 
 
 def stage_bc(args) -> None:
-    from agents.imitation import Demonstrations, behaviour_clone, collect_demonstrations
+    from agents.imitation import dagger
 
     for env_id in args.scenarios:
         name = short(env_id)
         work = args.work / name
         work.mkdir(parents=True, exist_ok=True)
-        demo_path = work / f"demos_{args.demos}.npz"
         t0 = time.perf_counter()
-        if demo_path.is_file():
-            demos = Demonstrations.load(demo_path)
-            collect_s = demos.meta.get("wall_s", float("nan"))
-        else:
-            demos = collect_demonstrations(env_id, args.demos, seed=DEMO_SEED)
-            demos.save(demo_path)
-            collect_s = time.perf_counter() - t0
-        print(f"[{name}] {demos.n_episodes} demos, {len(demos.observations)} steps, expert success "
-              f"{demos.success_rate:.0%} ({collect_s:.0f} s)", flush=True)
-        t0 = time.perf_counter()
-        model = behaviour_clone(demos, algo="ppo", epochs=args.bc_epochs, seed=0)
+        model, demos = dagger(env_id, args.demos, rounds=args.dagger_rounds, seed=DEMO_SEED,
+                              config=args.config,
+                              epochs=args.bc_epochs, hyperparams=BC_HYPERPARAMS, verbose=1)
         bc_s = time.perf_counter() - t0
+        demos.save(work / "demos.npz")
         model.save(work / "bc_model.zip")
+        print(f"[{name}] {demos.n_episodes} expert-labelled episodes ({demos.n_steps} steps, "
+              f"{args.dagger_rounds} DAgger rounds) and cloning in {bc_s:.0f} s", flush=True)
         hist = model.bc_history
         t0 = time.perf_counter()
         specs = {"expert": "expert", "bc": str(work / "bc_model.zip")}
-        table = evaluate_specs(specs, env_id, args.eval_episodes)
+        table, comparison = evaluate_specs(specs, env_id, args.eval_episodes, args.config)
         eval_s = time.perf_counter() - t0
         expert, bc = table["expert"], table["bc"]
         ratio = bc["success_rate"] / expert["success_rate"] if expert["success_rate"] > 0 else float("nan")
         results = record(args.out, "bc", name, {
-            "env_id": env_id, "demo_episodes": demos.n_episodes, "demo_steps": int(len(demos.observations)),
-            "demo_success_rate": demos.success_rate, "bc_epochs": args.bc_epochs,
+            "env_id": env_id, "config": args.config, "demo_episodes": demos.n_episodes,
+            "demo_steps": demos.n_steps, "dagger_rounds": hist.get("rounds"), "bc_epochs": args.bc_epochs,
+            "bc_hyperparams": BC_HYPERPARAMS,
             "bc_train_loss": hist["train_loss"], "bc_val_loss": hist["val_loss"],
             "bc_val_action_mse": hist["val_action_mse"], "bc_best_epoch": hist["best_epoch"],
             "eval_episodes": args.eval_episodes, "expert": expert, "bc": bc,
             "bc_over_expert_success": ratio, "goal_met": bool(ratio >= 0.9),
-            "wall_s": {"collect": collect_s, "behaviour_clone": bc_s, "evaluate": eval_s},
+            "wall_s": {"collect_and_clone": bc_s, "evaluate": eval_s},
         })
         print(f"[{name}] expert success {expert['success_rate']:.2f}, BC {bc['success_rate']:.2f} "
               f"(ratio {ratio:.2f}); BC {bc_s:.0f} s", flush=True)
@@ -149,7 +141,7 @@ def reached_expert(success_rate: float, time_to_goal: float, dt: float):
     return ReachedExpert()
 
 
-def run_ppo(args, run: str, init, vf_warmup: int, hyperparams, stop=None) -> None:
+def run_ppo(args, run: str, init, vf_warmup: int, hyperparams, config, stop=None) -> None:
     """Train PPO on :data:`FINETUNE_ENV` and record wall time, throughput and the learning curve."""
     from agents.training import read_learning_curve, train
 
@@ -157,7 +149,8 @@ def run_ppo(args, run: str, init, vf_warmup: int, hyperparams, stop=None) -> Non
     log_dir = args.work / name / run
     t0 = time.perf_counter()
     model = train("ppo", FINETUNE_ENV, args.ppo_steps, n_envs=args.n_envs, seed=PPO_SEED, log_dir=log_dir,
-                  init=init, vf_warmup_steps=vf_warmup, hyperparams=hyperparams, eval_freq=args.eval_freq,
+                  config=config, init=init, vf_warmup_steps=vf_warmup, hyperparams=hyperparams,
+                  eval_freq=args.eval_freq,
                   n_eval_episodes=args.curve_episodes, checkpoint_freq=100_000, callback_after_eval=stop,
                   vec_env=args.vec_env, progress_bar=False, verbose=0)
     wall = time.perf_counter() - t0
@@ -166,7 +159,7 @@ def run_ppo(args, run: str, init, vf_warmup: int, hyperparams, stop=None) -> Non
         "env_id": FINETUNE_ENV, "budget_timesteps": args.ppo_steps, "timesteps": int(model.num_timesteps),
         "stopped_early": bool(model.num_timesteps < args.ppo_steps), "n_envs": args.n_envs,
         "vec_env": args.vec_env, "wall_s": wall, "steps_per_s": model.num_timesteps / wall,
-        "hyperparams": hyperparams, "vf_warmup_steps": vf_warmup,
+        "hyperparams": hyperparams, "vf_warmup_steps": vf_warmup, "config": config,
         "curve": {k: v.tolist() for k, v in curve.items()},
     })
     print(f"[{run}] {model.num_timesteps} steps in {wall:.0f} s; last eval success "
@@ -175,7 +168,8 @@ def run_ppo(args, run: str, init, vf_warmup: int, hyperparams, stop=None) -> Non
 
 
 def stage_scratch(args) -> None:
-    run_ppo(args, "ppo_scratch", init=None, vf_warmup=0, hyperparams=None)
+    run_ppo(args, "ppo_scratch", init=None, vf_warmup=0, hyperparams=None,
+            config=scenario_config(args, short(FINETUNE_ENV)))
 
 
 def stage_finetune(args) -> None:
@@ -185,7 +179,8 @@ def stage_finetune(args) -> None:
     bc_path = args.work / name / "bc_model.zip"
     if not bc_path.is_file():
         raise SystemExit(f"{bc_path} missing: run --stage bc first")
-    env = make_env(FINETUNE_ENV)
+    config = scenario_config(args, name)
+    env = make_env(FINETUNE_ENV, config)
     dt = float(env.unwrapped.dt) if hasattr(env.unwrapped, "dt") else 0.1
     bc = load_policy(bc_path, env)
     env.close()
@@ -194,7 +189,36 @@ def stage_finetune(args) -> None:
     if expert and args.stop_at_expert:
         stop = reached_expert(expert["success_rate"], expert["time_to_goal"], dt)
     run_ppo(args, "ppo_bc", init=bc, vf_warmup=args.vf_warmup, hyperparams=FINETUNE_HYPERPARAMS,
-            stop=stop)
+            config=config, stop=stop)
+
+
+def stage_throughput(args) -> None:
+    """PPO training throughput (env steps per second, learning included) per VecEnv type and
+    torch thread count, on Oncoming with ``--n-envs`` envs, no evaluation or checkpoints."""
+    import tempfile
+
+    from agents.training import train
+
+    steps = 4096 if args.quick else 32_768
+    for vec_env, threads in (("subproc", 1), ("dummy", 1), ("subproc", None), ("dummy", None)):
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            train("ppo", FINETUNE_ENV, steps, n_envs=args.n_envs, seed=0, log_dir=tmp, config=args.config,
+                  eval_freq=0, checkpoint_freq=0, vec_env=vec_env, torch_threads=threads, progress_bar=False,
+                  verbose=0)
+            wall = time.perf_counter() - t0
+        label = f"{vec_env}, torch threads {'default' if threads is None else threads}"
+        record(args.out, "throughput", label, {"vec_env": vec_env, "torch_threads": threads,
+                                              "steps": steps, "n_envs": args.n_envs, "wall_s": wall,
+                                              "steps_per_s": steps / wall})
+        print(f"[throughput] {label}: {steps / wall:.0f} steps/s", flush=True)
+
+
+def scenario_config(args, name: str):
+    """The env config the scenario's clone was trained with (recorded by the bc stage), else
+    ``--obs``'s: every policy of a scenario is evaluated on the same config."""
+    bc = load_results(args.out).get("bc", {}).get(name)
+    return bc["config"] if bc and "config" in bc else args.config
 
 
 def stage_compare(args) -> None:
@@ -208,11 +232,16 @@ def stage_compare(args) -> None:
             if path.is_file():
                 specs[label] = str(path)
         t0 = time.perf_counter()
-        table = evaluate_specs(specs, env_id, args.eval_episodes)
-        record(args.out, "compare", name, {"env_id": env_id, "eval_episodes": args.eval_episodes,
+        config = scenario_config(args, name)
+        table, comparison = evaluate_specs(specs, env_id, args.eval_episodes, config)
+        comparison.to_csv(args.out.with_name(f"{args.out.stem}_compare_{name}.csv"))
+        comparison.plot(args.out.parent / f"{args.out.stem}_compare")
+        (args.out.with_name(f"{args.out.stem}_compare_{name}.txt")).write_text(comparison.table() + "\n")
+        print(comparison.table(), flush=True)
+        record(args.out, "compare", name, {"env_id": env_id, "config": config,
+                                           "eval_episodes": args.eval_episodes,
                                            "eval_seed": EVAL_SEED, "table": table,
                                            "wall_s": time.perf_counter() - t0})
-        print(f"[{name}] " + json.dumps(table, default=float), flush=True)
 
 
 def plot_bc_losses(bc: dict, path: Path) -> None:
@@ -248,13 +277,66 @@ def plot_curves(args, results: dict) -> None:
     plt.close(fig)
 
 
+def _pct(v: float) -> str:
+    return "—" if v is None or v != v else f"{100 * v:.0f} %"
+
+
+def _num(v: float, fmt: str = ".1f") -> str:
+    return "—" if v is None or v != v else format(v, fmt)
+
+
+def stage_report(args) -> None:
+    """Print the README's markdown tables from the JSON results."""
+    results = load_results(args.out)
+    lines = ["| scenario | obs | expert-labelled episodes (DAgger rounds) | expert success | BC success | "
+             "BC / expert | goal ≥ 0.9 | collect + clone |", "|---|---|---|---|---|---|---|---|"]
+    extra = load_results(args.out.with_name("rl_bc_plain.json")).get("bc", {})
+    for label, bc_all in (("", results.get("bc", {})), (" (plain BC)", extra)):
+        for name, row in bc_all.items():
+            obs = (row.get("config") or {}).get("observation", {}).get("type", "flat")
+            rounds = len(row.get("dagger_rounds") or [1]) - 1
+            lines.append(f"| {name}{label} | {obs} | {row['demo_episodes']} ({rounds}) | "
+                         f"{_pct(row['expert']['success_rate'])} | {_pct(row['bc']['success_rate'])} | "
+                         f"{_num(row['bc_over_expert_success'], '.2f')} | "
+                         f"{'yes' if row['goal_met'] else 'no'} | "
+                         f"{row['wall_s']['collect_and_clone']:.0f} s |")
+    print("\n".join(lines) + "\n")
+    lines = ["| run | steps | wall | steps/s | last eval success | last eval mean length (steps) |",
+             "|---|---|---|---|---|---|"]
+    for run, row in results.get("ppo", {}).items():
+        c = row["curve"]
+        lines.append(f"| {run} | {row['timesteps']:,} | {row['wall_s']:.0f} s | {row['steps_per_s']:.0f} | "
+                     f"{_pct(c['success_rate'][-1])} | {_num(c['mean_length'][-1], '.0f')} |")
+    print("\n".join(lines) + "\n")
+    for cmp in results.get("compare", {}).values():
+        lines = [f"**{cmp['env_id']}** ({cmp['eval_episodes']} episodes, seeds {cmp['eval_seed']}+i)", "",
+                 "| policy | success | at-fault | timeout | time to goal (s) | speed mean (m/s) | "
+                 "yaw-rate std | jerk rms | min clearance (m) | ms/step |", "|---" * 10 + "|"]
+        for policy, a in cmp["table"].items():
+            lines.append(f"| {policy} | {_pct(a['success_rate'])} | {_pct(a['at_fault_rate'])} | "
+                         f"{_pct(a['timeout_rate'])} | {_num(a['time_to_goal'])} | "
+                         f"{_num(a['speed_mean'], '.2f')} | "
+                         f"{_num(a['angular_velocity_std'], '.3f')} | {_num(a['jerk_rms'], '.2f')} | "
+                         f"{_num(a['min_clearance'], '.2f')} | {_num(a['plan_ms'], '.2f')} |")
+        print("\n".join(lines) + "\n")
+    for label, row in results.get("throughput", {}).items():
+        print(f"| {label} | {row['steps_per_s']:.0f} |")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--stage", choices=("bc", "scratch", "finetune", "compare", "all"), default="all")
+    parser.add_argument("--stage", choices=("bc", "scratch", "finetune", "compare", "throughput", "report",
+                                            "all"),
+                        default="all")
     parser.add_argument("--quick", action="store_true", help="tiny budgets (smoke run)")
     parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
-    parser.add_argument("--demos", type=int, default=200, help="expert episodes for BC (goal: <= 200)")
+    parser.add_argument("--demos", type=int, default=200,
+                        help="expert-labelled episodes for BC, DAgger rounds included (goal: <= 200)")
+    parser.add_argument("--dagger-rounds", type=int, default=3,
+                        help="DAgger rounds (0: plain BC from expert-driven episodes only)")
+    parser.add_argument("--obs", choices=tuple(OBSERVATIONS), default="flat",
+                        help="observation type (config observation.type) for every stage")
     parser.add_argument("--bc-epochs", type=int, default=60)
     parser.add_argument("--eval-episodes", type=int, default=100)
     parser.add_argument("--ppo-steps", type=int, default=1_000_000)
@@ -269,6 +351,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--work", type=Path, default=ROOT / "runs" / "bench_rl")
     parser.add_argument("--out", type=Path, default=RESULTS / "rl.json")
     args = parser.parse_args(argv)
+    args.config = OBSERVATIONS[args.obs]
     if args.quick:
         args.demos, args.bc_epochs, args.eval_episodes = 4, 3, 3
         args.ppo_steps, args.vf_warmup, args.eval_freq, args.curve_episodes = 4096, 1024, 2048, 2
@@ -276,10 +359,13 @@ def main(argv: list[str] | None = None) -> int:
         args.out = args.work / "rl_quick.json"  # smoke results stay out of benchmarks/results
     command = " ".join(["python", "benchmarks/rl.py", *(sys.argv[1:] if argv is None else argv)])
     stages = ("bc", "scratch", "finetune", "compare") if args.stage == "all" else (args.stage,)
-    run = {"bc": stage_bc, "scratch": stage_scratch, "finetune": stage_finetune, "compare": stage_compare}
+    run = {"bc": stage_bc, "scratch": stage_scratch, "finetune": stage_finetune, "compare": stage_compare,
+           "throughput": stage_throughput, "report": stage_report}
     for stage in stages:
         t0 = time.perf_counter()
         run[stage](args)
+        if stage == "report":
+            continue
         record(args.out, "stage_wall_s", stage, time.perf_counter() - t0)
         record(args.out, "commands", stage, command)
     return 0
