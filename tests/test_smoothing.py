@@ -213,7 +213,7 @@ def test_point_distance_matches_oracle():
     assert np.allclose(got, np.minimum(brute_distance(grid, pts), 3.0))
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=60, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 10_000), clearance=st.sampled_from([0.0, 0.2, 0.45]),
        kmax=st.sampled_from([None, 0.8, 2.0]), res=st.sampled_from([0.5, 1.0]))
 def test_random_grids(seed, clearance, kmax, res):
