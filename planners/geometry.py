@@ -101,6 +101,21 @@ def supercover(a: tuple[int, int], b: tuple[int, int]) -> np.ndarray:
 
 
 @njit(cache=True)
+def point_segment_distance(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
+    """Euclidean distance from point ``p`` to the closed segment ``a``–``b``."""
+    ex = bx - ax
+    ey = by - ay
+    ee = ex * ex + ey * ey
+    t = 0.0
+    if ee > 0.0:
+        t = ((px - ax) * ex + (py - ay) * ey) / ee
+        t = min(1.0, max(0.0, t))
+    qx = ax + t * ex - px
+    qy = ay + t * ey - py
+    return np.sqrt(qx * qx + qy * qy)
+
+
+@njit(cache=True)
 def path_length(path: np.ndarray) -> float:
     """Euclidean length of a polyline ``(N, 2)`` in cells."""
     total = 0.0

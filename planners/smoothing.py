@@ -45,7 +45,13 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from planners.geometry import count_turns, path_length, segment_is_free, validate_path
+from planners.geometry import (
+    count_turns,
+    path_length,
+    point_segment_distance,
+    segment_is_free,
+    validate_path,
+)
 from planners.grid import GridMap
 
 STAGE_NAMES = ("planner", "key_nodes", "redundant_removed", "bezier")
@@ -67,20 +73,6 @@ def _point_box_distance(px: float, py: float, x0: float, y0: float, x1: float, y
     dx = max(x0 - px, 0.0, px - x1)
     dy = max(y0 - py, 0.0, py - y1)
     return np.sqrt(dx * dx + dy * dy)
-
-
-@njit(cache=True)
-def _point_segment_distance(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
-    ex = bx - ax
-    ey = by - ay
-    ee = ex * ex + ey * ey
-    t = 0.0
-    if ee > 0.0:
-        t = ((px - ax) * ex + (py - ay) * ey) / ee
-        t = min(1.0, max(0.0, t))
-    qx = ax + t * ex - px
-    qy = ay + t * ey - py
-    return np.sqrt(qx * qx + qy * qy)
 
 
 @njit(cache=True)
@@ -115,10 +107,10 @@ def _segment_box_distance(ax: float, ay: float, bx: float, by: float,
     if _segment_hits_box(ax, ay, bx, by, x0, y0, x1, y1):
         return 0.0
     best = min(_point_box_distance(ax, ay, x0, y0, x1, y1), _point_box_distance(bx, by, x0, y0, x1, y1))
-    best = min(best, _point_segment_distance(x0, y0, ax, ay, bx, by))
-    best = min(best, _point_segment_distance(x1, y0, ax, ay, bx, by))
-    best = min(best, _point_segment_distance(x0, y1, ax, ay, bx, by))
-    best = min(best, _point_segment_distance(x1, y1, ax, ay, bx, by))
+    best = min(best, point_segment_distance(x0, y0, ax, ay, bx, by))
+    best = min(best, point_segment_distance(x1, y0, ax, ay, bx, by))
+    best = min(best, point_segment_distance(x0, y1, ax, ay, bx, by))
+    best = min(best, point_segment_distance(x1, y1, ax, ay, bx, by))
     return best
 
 

@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from planners.geometry import point_segment_distance
+
 INF = np.inf
 
 
@@ -199,20 +201,6 @@ def lidar_scan(blocked: np.ndarray, res: float, x: float, y: float, phi: float, 
 
 
 @njit(cache=True)
-def _seg_point_dist(ax: float, ay: float, bx: float, by: float, px: float, py: float) -> float:
-    ex = bx - ax
-    ey = by - ay
-    den = ex * ex + ey * ey
-    t = 0.0
-    if den > 0.0:
-        t = ((px - ax) * ex + (py - ay) * ey) / den
-        t = min(1.0, max(0.0, t))
-    qx = ax + t * ex - px
-    qy = ay + t * ey - py
-    return np.sqrt(qx * qx + qy * qy)
-
-
-@njit(cache=True)
 def _point_in_poly(poly: np.ndarray, px: float, py: float) -> bool:
     # convex polygon, either orientation
     sign = 0.0
@@ -239,10 +227,12 @@ def poly_distance(a: np.ndarray, b: np.ndarray) -> float:
     best = INF
     for i in range(na):
         for j in range(nb):
-            d = _seg_point_dist(b[j, 0], b[j, 1], b[(j + 1) % nb, 0], b[(j + 1) % nb, 1], a[i, 0], a[i, 1])
+            jn = (j + 1) % nb
+            d = point_segment_distance(a[i, 0], a[i, 1], b[j, 0], b[j, 1], b[jn, 0], b[jn, 1])
             if d < best:
                 best = d
-            d = _seg_point_dist(a[i, 0], a[i, 1], a[(i + 1) % na, 0], a[(i + 1) % na, 1], b[j, 0], b[j, 1])
+            i_n = (i + 1) % na
+            d = point_segment_distance(b[j, 0], b[j, 1], a[i, 0], a[i, 1], a[i_n, 0], a[i_n, 1])
             if d < best:
                 best = d
     # edges crossing without a vertex inside
@@ -330,7 +320,7 @@ def _poly_point_distance(poly: np.ndarray, px: float, py: float) -> float:
     best = INF
     n = poly.shape[0]
     for i in range(n):
-        d = _seg_point_dist(poly[i, 0], poly[i, 1], poly[(i + 1) % n, 0], poly[(i + 1) % n, 1], px, py)
+        d = point_segment_distance(px, py, poly[i, 0], poly[i, 1], poly[(i + 1) % n, 0], poly[(i + 1) % n, 1])
         if d < best:
             best = d
     return best
