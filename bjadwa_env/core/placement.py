@@ -12,6 +12,7 @@ import numpy as np
 from numba import njit
 
 from bjadwa_env.core.geometry import ray_grid
+from planners.geometry import point_segment_distance
 from planners.grid import GridMap
 
 
@@ -51,13 +52,6 @@ def disc_path_clear(blocked: np.ndarray, res: float, x0: float, y0: float, x1: f
         if point_clearance(blocked, res, x0 + t * (x1 - x0), y0 + t * (y1 - y0), r + h) < r + 0.5 * h:
             return False
     return True
-
-
-def _seg_point_distance(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> float:
-    d = b - a
-    den = float(d @ d)
-    t = 0.0 if den == 0 else float(np.clip((p - a) @ d / den, 0.0, 1.0))
-    return float(np.hypot(*(a + t * d - p)))
 
 
 @njit(cache=True)
@@ -138,7 +132,7 @@ def patrol_lanes(grid: GridMap, rng: np.random.Generator, n: int, radius: float,
                 continue
             a = c - back * u
             b = c + fwd * u
-            if any(_seg_point_distance(a, b, p) < avoid_distance for p in avoid):
+            if any(point_segment_distance(p[0], p[1], a[0], a[1], b[0], b[1]) < avoid_distance for p in avoid):
                 continue
             if not disc_path_clear(grid.blocked, res, a[0], a[1], b[0], b[1], radius):
                 continue
