@@ -132,7 +132,8 @@ def patrol_lanes(grid: GridMap, rng: np.random.Generator, n: int, radius: float,
                 continue
             a = c - back * u
             b = c + fwd * u
-            if any(point_segment_distance(p[0], p[1], a[0], a[1], b[0], b[1]) < avoid_distance for p in avoid):
+            near = (point_segment_distance(p[0], p[1], a[0], a[1], b[0], b[1]) for p in avoid)
+            if any(d < avoid_distance for d in near):
                 continue
             if not disc_path_clear(grid.blocked, res, a[0], a[1], b[0], b[1], radius):
                 continue
