@@ -8,22 +8,23 @@ Read top to bottom like the paper:
    blocked cell (``segment_is_free``). Legality is precomputed once per grid as a 24-bit mask per
    cell with vectorised numpy (:func:`move_masks`): the search then tests one bit per move.
 2. **Jump points (§2.1.2)** on the line S→G (:mod:`planners.search.jump_points`) split it into the
-   piecewise intervals (S, J1, …, Jk, G).
+   piecewise intervals (S, J1, …, Jk, G); each interval's safety band widens with the obstacles
+   (d1) the line crosses inside it.
 3. **Meeting node (§2.1.3)** M, the free cell nearest the midpoint of S→G
-   (:mod:`planners.search.meeting_node`). The forward search runs from S towards M, the backward
-   search from G towards M, alternating one expansion each. They meet when a node closed on one side
-   is reached by the other.
+   (:mod:`planners.search.meeting_node`). The forward search runs from S through M, the backward
+   search from G through M, alternating one expansion each. They meet when a node closed on one
+   side is reached by the other.
 4. **Piecewise evaluation function (§2.1.4).** ``F(n) = G(n) + H_i(n)`` (Eq. 1, 7) in the interval i
-   the node projects into, with ``H_i(n) = H(n) + C_i(n)`` (Eq. 6): ``H`` leads through the next
-   jump point ahead to the side's target M, and the penalty term ``C_i`` grows exponentially with the
-   distance ``d_n`` (Eq. 4) from the interval's segment beyond the safety band ε (Eq. 5).
+   the node projects into, with ``H_i(n) = H(n) + C_i(n)`` (Eq. 6): ``H`` is the free-space cost to
+   the side's target by way of M, and the penalty term ``C_i`` grows exponentially with the
+   distance ``d_n`` (Eq. 4) from the interval's segment beyond its safety band ε_i (Eq. 5).
 
 ``mode="fast"`` (the paper's behaviour, the default) stops at the first meeting. ``mode="exact"``
-orders both searches by admissible, consistent front-to-end keys (no penalty, no way-points: β = 0)
-and continues until the standard bidirectional bound ``μ <= max(min F_fwd, min F_bwd)`` proves the
-cost optimal for the neighbourhood in use. Either mode is complete: if M cannot be reached the two
-frontiers still meet wherever S and G are connected, and a search fails only when one side has
-exhausted its component (no path exists).
+orders both searches by admissible, consistent keys (no penalty, no way-points, no weight: the
+average potentials ``±(h(n, G) − h(n, S)) / 2``) and continues until the bidirectional bound
+``top_F + top_B >= μ`` proves the cost optimal for the neighbourhood in use. Either mode is
+complete: if M cannot be reached the two frontiers still meet wherever S and G are connected, and a
+search fails only when one side has exhausted its component (no path exists).
 
 Each improvement is a switch of one implementation: ``bja_star_1`` = jump points only
 (unidirectional), ``bja_star_2`` = bidirectional only (no jump points).
@@ -33,30 +34,40 @@ from __future__ import annotations
 
 import time
 import weakref
+from bisect import bisect_right
 from typing import Any
 
 import numpy as np
 from numba import njit
+from numba.cpython.unsafe.numbers import trailing_zeros
 
 from planners.geometry import supercover
 from planners.grid import GridMap
 from planners.result import PlanResult
-from planners.search._heap import heap4_pop, heap4_push
+from planners.search._heap import heap4_new, heap4_pop, heap4_push
+from planners.search.astar import trace_path
 from planners.search.jump_points import JumpPointSelection, select_jump_points
 from planners.search.meeting_node import MeetingNode, find_meeting_node
 from planners.search.neighbourhoods import MOVES_8, MOVES_24, move_costs
+from planners.search.workspace import PAD, SearchSide, Workspace, workspace
 
 # ----------------------------------------------------------------------------- options
 #: Penalty factor β of Eq. 5 (chosen by measurement, see README "BJA*").
-DEFAULT_BETA = 0.5
+DEFAULT_BETA = 0.1
 #: Safety band ε of Eq. 5 in cells: no penalty while the node is within ε of its interval's segment.
 DEFAULT_EPSILON = 2.0
 #: The penalty stops growing beyond this distance (cells), keeping C_i bounded.
 DEFAULT_D_CAP = 6.0
 #: Base heuristic H of the fast mode (the admissible one is always used by the exact mode).
 DEFAULT_HEURISTIC = "nbh"
-#: Weight w of the base heuristic in the fast mode (the paper's "adaptive weights"; 1 = plain A*).
-DEFAULT_WEIGHT = 1.0
+#: Weight w of the base heuristic in the fast mode (the paper's "adaptive weights" are never defined;
+#: 1 = none).
+DEFAULT_WEIGHT = 1.1
+#: Weight in the intervals where S→G crosses an obstacle (None: ``weight`` everywhere).
+DEFAULT_DENSE_WEIGHT: float | None = None
+#: Weight λ of the meeting node's guidance: each side's H adds λ times the detour by way of M
+#: (1 = head for M first, the literal reading; 0 = no guidance).
+DEFAULT_MEETING_WEIGHT = 0.0
 #: How the two searches take turns: "strict" (one expansion each) or "cardinality" (the side with
 #: the smaller open list expands next, Pohl 1971).
 DEFAULT_ALTERNATION = "strict"
@@ -67,8 +78,9 @@ H_NBH, H_OCTILE, H_EUCLIDEAN, H_MANHATTAN = 0, 1, 2, 3
 #: norm for 24): admissible and consistent. ``manhattan`` is the paper's Eq. 2, ``euclidean`` Eq. 3.
 HEURISTICS = {"nbh": H_NBH, "octile": H_OCTILE, "euclidean": H_EUCLIDEAN, "manhattan": H_MANHATTAN}
 MODES = ("fast", "exact")
-OPTIONS = ("jump_points", "bidirectional", "neighbourhood", "mode", "heuristic", "weight", "beta", "epsilon",
-           "d_cap", "jump_threshold", "meeting_step", "alternation")
+OPTIONS = ("jump_points", "bidirectional", "neighbourhood", "mode", "heuristic", "weight", "dense_weight",
+           "beta", "epsilon", "d_cap", "jump_threshold", "meeting_step", "meeting_weight", "alternation",
+           "double_moves")
 
 _SQRT2 = float(np.sqrt(2.0))
 _SQRT5 = float(np.sqrt(5.0))
@@ -86,7 +98,14 @@ def _move_cells(moves: np.ndarray) -> list[np.ndarray]:
 
 
 _MOVE_CELLS_24 = _move_cells(MOVES_24)
-_MASK_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_COSTS_24 = move_costs(MOVES_24)                  # Euclidean length of each move
+#: bits of the "double" moves (±2, 0), (0, ±2), (±2, ±2): each is two inner moves of the same
+#: direction, and where it is legal (open area, both halves free) so are its two halves at the same
+#: total cost — it never shortens a path, it only skips a node, at the price of one more relaxation
+#: per open-area expansion. ``double_moves=False`` drops them (costs unchanged, ~15 % less time per
+#: expansion, but more expansions: on the 50 longest arena scenarios 0.95x A*'s nodes against 0.70x).
+DOUBLE_MOVES = np.uint32(sum(1 << k for k, (dx, dy) in enumerate(MOVES_24.tolist())
+                             if max(abs(dx), abs(dy)) == 2 and dx % 2 == 0 and dy % 2 == 0))
 
 
 def move_masks(blocked: np.ndarray, neighbourhood: int = 24) -> np.ndarray:
@@ -115,14 +134,6 @@ def move_masks(blocked: np.ndarray, neighbourhood: int = 24) -> np.ndarray:
             ok &= shifted(int(ox), int(oy))
         mask |= ok.astype(np.uint32) << np.uint32(k)
     return mask.ravel()
-
-
-def _masks_for(grid: GridMap, neighbourhood: int) -> np.ndarray:
-    """:func:`move_masks`, cached per grid object (grids are read-only once built)."""
-    per_grid = _MASK_CACHE.setdefault(grid, {})
-    if neighbourhood not in per_grid:
-        per_grid[neighbourhood] = move_masks(grid.blocked, neighbourhood)
-    return per_grid[neighbourhood]
 
 
 # ----------------------------------------------------------------------------- §2.1.4 Eq. 1–7
@@ -160,103 +171,56 @@ def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float, by:
     return np.sqrt(qx * qx + qy * qy)
 
 
-@njit(cache=True, inline="always")
-def _piecewise_h(x: float, y: float, wp: np.ndarray, prog: np.ndarray, rem: np.ndarray, backward: bool,
-                 iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray,
-                 sx: float, sy: float, lx: float, ly: float, inv_l2: float,
-                 kind: int, weight: float, beta: float, dspan: float, balanced: bool) -> float:
-    """H_i(n) = H(n) + C_i(n) (Eq. 6) for one side of the search.
-
-    ``t`` is the foot point of n on S→G (Eq. 4's projection; 0 at S, 1 at G). ``H`` is the base
-    heuristic to the side's target through the meeting node: ``wp`` = (root, M, target) with
-    ``prog`` their progress seen from the side and ``rem`` the H-cost from each to the target.
-    The piecewise intervals ``iv`` = (S, J1, …, Jk, G) with progress ``ivt`` each have their own
-    safety band ``iveps``; C_i is the penalty term (Eq. 5) on the distance to interval i's segment.
-    """
-    m = wp.shape[0]
-    if balanced:
-        # exact mode: the average potential (h(n, target) - h(n, root)) / 2 of each side; the two
-        # sides' keys then sum to a lower bound on any S-G path through both frontiers
-        return 0.5 * (_norm(kind, x - wp[m - 1, 0], y - wp[m - 1, 1])
-                      - _norm(kind, x - wp[0, 0], y - wp[0, 1]))
-    t = ((x - sx) * lx + (y - sy) * ly) * inv_l2
-    p = 1.0 - t if backward else t
-    i = 1
-    while i < m - 1 and prog[i] <= p:
-        i += 1
-    hval = weight * (_norm(kind, x - wp[i, 0], y - wp[i, 1]) + rem[i])
-    if beta > 0.0:
-        k = iv.shape[0]
-        j = 1
-        while j < k - 1 and ivt[j] <= t:
-            j += 1
-        d = _segment_distance(x, y, iv[j - 1, 0], iv[j - 1, 1], iv[j, 0], iv[j, 1])       # Eq. 4
-        eps = iveps[j - 1]
-        if d > eps:
-            hval += beta * (np.exp(min(d - eps, dspan)) - 1.0)                             # Eq. 5
-    return hval
-
-
 # ----------------------------------------------------------------------------- the search
-_EMPTY_PATH = np.empty((0, 2), np.int64)
 #: ties toward larger G folded into the open-list key, ``F - TIE_EPS·G`` (as in ``astar``): the
 #: exact mode's cost is then optimal to a relative 2^-30.
 TIE_EPS = 2.0**-30
 
 
 @njit(cache=True)
-def _chain_length(parent: np.ndarray, v: int, root: int) -> int:
-    count = 1
-    while v != root:
-        v = parent[v]
-        count += 1
-    return count
-
-
-@njit(cache=True)
-def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarray, nmoves: int,
+def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndarray,
             s: int, goal: int, bidirectional: bool, exact: bool, kind: int,
-            wpf: np.ndarray, progf: np.ndarray, remf: np.ndarray,
-            wpb: np.ndarray, progb: np.ndarray, remb: np.ndarray,
-            iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray,
-            weight: float, beta: float, dspan: float, alternation: int,
-            g_f: np.ndarray, g_b: np.ndarray, par_f: np.ndarray, par_b: np.ndarray,
-            mark_f: np.ndarray, mark_b: np.ndarray, base: int,
+            ways: np.ndarray, iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray, ivw: np.ndarray,
+            guide: float, beta: float, dspan: float, alternation: int,
+            g: np.ndarray, par: np.ndarray, st: np.ndarray, gen: int,
             kf: np.ndarray, nf: np.ndarray, kb: np.ndarray, nb: np.ndarray):
-    """Forward (from S) and, if ``bidirectional``, backward (from G) best-first search.
+    """Forward (from S) and, if ``bidirectional``, backward (from G) best-first search on the padded
+    flat grid of a :class:`~planners.search.workspace.Workspace` (``n`` cells, row stride ``wp``;
+    the coordinates in ``ways`` and ``iv`` are padded ones too).
 
-    ``mark[n] < base``: unseen on that side; ``== base``: open; ``== base + 1``: closed. Buffers are
-    reused across queries (``base`` grows by 2 per query), so nothing of size h·w is cleared.
-    Returns ``(path, cost, expanded, generated, meet_u, meet_v, overflow)``; ``overflow`` means an
-    open list ran out of room (the caller grows it and runs the query again; growing inside the
-    loop would make numba reload the arrays at every access and cost a factor of ~3).
+    Both sides live in one set of buffers of ``2n`` entries — the forward side at ``[0, n)``, the
+    backward side at ``[n, 2n)`` — so switching sides is an index offset, not an array swap:
+    ``masks[u]`` bit k: the move k from u is legal; ``masks[n + u]`` bit k: the move k *into* u
+    (from ``u - offs[k]``) is legal, so the backward side relaxes predecessors with one bit test
+    too and no move ever leaves the map. ``g``, ``par`` (side-local parent, -1 at the root) and
+    ``st`` follow the workspace's generation stamps (``st == gen`` open, ``gen + 1`` closed); each
+    heap holds ``moves × n + 1`` entries (never overflows). Returns ``(cost, expanded,
+    generated, meet_u, meet_v)``: the joining link runs from ``meet_u`` (forward tree) to
+    ``meet_v`` (backward tree); ``meet_u < 0`` when no path exists.
     """
-    sx = float(s % w)
-    sy = float(s // w)
-    lx = float(goal % w) - sx
-    ly = float(goal // w) - sy
+    sx = float(s % wp)
+    sy = float(s // wp)
+    lx = float(goal % wp) - sx
+    ly = float(goal // wp) - sy
     l2 = lx * lx + ly * ly
     inv_l2 = 1.0 / l2 if l2 > 0.0 else 0.0
-    opened = base
-    closed = base + 1
-    offs = moves[:, 1] * w + moves[:, 0]        # flat index offset of each move
+    opened = gen
+    closed = gen + 1
     balanced = exact and bidirectional
-    # roots: S on the forward side, G on the backward side (each closed at its first expansion)
-    g_f[s] = 0.0
-    par_f[s] = s
-    mark_f[s] = opened
-    hs = _piecewise_h(sx, sy, wpf, progf, remf, False, iv, ivt, iveps, sx, sy, lx, ly, inv_l2,
-                      kind, weight, beta, dspan, balanced)
-    size_f = heap4_push(kf, nf, 0, hs, s)
+    cap_exp = np.exp(dspan) - 1.0               # exp(d_cap - ε) - 1, the penalty's ceiling / β
+    nseg = iv.shape[0] - 1
+    # roots: S on the forward side, G on the backward side (alone in their open lists: key 0)
+    g[s] = 0.0
+    par[s] = -1
+    st[s] = opened
+    size_f = heap4_push(kf, nf, 0, 0.0, s)
     size_b = 0
     generated = 1
     if bidirectional:
-        g_b[goal] = 0.0
-        par_b[goal] = goal
-        mark_b[goal] = opened
-        hg = _piecewise_h(float(goal % w), float(goal // w), wpb, progb, remb, True,
-                          iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan, balanced)
-        size_b = heap4_push(kb, nb, 0, hg, goal)
+        g[n + goal] = 0.0
+        par[n + goal] = -1
+        st[n + goal] = opened
+        size_b = heap4_push(kb, nb, 0, 0.0, goal)
         generated += 1
     expanded = 0
     best = np.inf          # μ: cost of the best S–G connection seen so far
@@ -277,201 +241,214 @@ def _search(mask: np.ndarray, h: int, w: int, moves: np.ndarray, costs: np.ndarr
                 break
             top_f = kf[0]
             u, size_f = heap4_pop(kf, nf, size_f)
-            if mark_f[u] == closed:
-                continue
+            me = 0                         # offset of this side's entries, ot: the other side's
+            ot = n
+            sign = 1
+            w = 0                          # this side's row of ways
         else:
             if size_b == 0:
                 break
             top_b = kb[0]
             u, size_b = heap4_pop(kb, nb, size_b)
-            if mark_b[u] == closed:
-                continue
+            me = n
+            ot = 0
+            sign = -1
+            w = 1
+        if st[me + u] == closed:
+            continue                       # stale entry (lazy deletion)
+        st[me + u] = closed
         if bidirectional:
             side = 1 - side
         if balanced and best <= top_f + top_b:
             break          # the bidirectional bound: no cheaper connection can exist
         expanded += 1
-        ux = u % w
-        uy = u // w
-        if forward:
-            mark_f[u] = closed
-            if not bidirectional:
-                if u == goal:
-                    best = g_f[u]
-                    meet_u = u
-                    meet_v = u
-                    break
-            elif mark_b[u] == closed and not exact:
-                best = g_f[u] + g_b[u]
+        if not bidirectional:
+            if u == goal:
+                best = g[u]
                 meet_u = u
                 meet_v = u
                 break
-            gu = g_f[u]
-            met = False
-            bits = mask[u]
-            for k in range(nmoves):
-                if not (bits >> k) & 1:
-                    continue
-                v = u + offs[k]
-                ng = gu + costs[k]
-                if bidirectional and mark_b[v] >= opened:
-                    if not exact and mark_b[v] == closed:
-                        # fast mode: the first meeting; keep the best link of this expansion
-                        if ng + g_b[v] < best:
-                            best = ng + g_b[v]
+        elif st[ot + u] == closed and not exact:
+            if g[u] + g[n + u] < best:     # popped a node the other side has closed: they meet
+                best = g[u] + g[n + u]
+                meet_u = u
+                meet_v = u
+            break
+        # this side's base heuristic H, through the meeting node: ways[w] = (target x, y, M x, y,
+        # the side's progress at M, H(M, target), root x, y); progress -1: no way-point
+        tx, ty, mx, my = ways[w, 0], ways[w, 1], ways[w, 2], ways[w, 3]
+        pm, rm, rx, ry = ways[w, 4], ways[w, 5], ways[w, 6], ways[w, 7]
+        gu = g[me + u]
+        met = False
+        bits = masks[me + u]
+        while bits:
+            k = trailing_zeros(bits)       # the next legal move
+            bits &= bits - np.uint32(1)
+            v = u + sign * offs[k]
+            ng = gu + costs[k]
+            sv = st[ot + v]
+            if bidirectional and sv >= opened:
+                if not exact and sv == closed:
+                    # fast mode: the first meeting; keep the best link of this expansion
+                    if ng + g[ot + v] < best:
+                        best = ng + g[ot + v]
+                        if forward:
                             meet_u = u
                             meet_v = v
-                        met = True
-                        continue
-                if mark_f[v] == closed:
-                    continue
-                if mark_f[v] < opened or ng < g_f[v]:
-                    g_f[v] = ng
-                    par_f[v] = u
-                    mark_f[v] = opened
-                    if exact and bidirectional and mark_b[v] >= opened and ng + g_b[v] < best:
-                        best = ng + g_b[v]
-                        meet_u = v
-                        meet_v = v
-                    hv = _piecewise_h(float(v % w), float(v // w), wpf, progf, remf, False,
-                                      iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan,
-                                      balanced)
-                    if size_f >= kf.shape[0]:
-                        return _EMPTY_PATH, np.inf, expanded, generated, -1, -1, True   # heap full
-                    size_f = heap4_push(kf, nf, size_f, ng + hv - TIE_EPS * ng, v)
-                    generated += 1
-            if met:
-                break
-        else:
-            mark_b[u] = closed
-            if mark_f[u] == closed and not exact:
-                best = g_f[u] + g_b[u]
-                meet_u = u
-                meet_v = u
-                break
-            gu = g_b[u]
-            met = False
-            for k in range(nmoves):
-                # predecessor v with the move v -> u legal (the graph is directed: the open-area
-                # rule is a property of the move's source)
-                vx = ux - moves[k, 0]
-                vy = uy - moves[k, 1]
-                if vx < 0 or vy < 0 or vx >= w or vy >= h:
-                    continue
-                v = vy * w + vx
-                if not (mask[v] >> k) & 1:
-                    continue
-                ng = gu + costs[k]
-                if mark_f[v] >= opened:
-                    if not exact and mark_f[v] == closed:
-                        if g_f[v] + ng < best:
-                            best = g_f[v] + ng
+                        else:
                             meet_u = v
                             meet_v = u
-                        met = True
-                        continue
-                if mark_b[v] == closed:
+                    met = True
                     continue
-                if mark_b[v] < opened or ng < g_b[v]:
-                    g_b[v] = ng
-                    par_b[v] = u
-                    mark_b[v] = opened
-                    if exact and mark_f[v] >= opened and g_f[v] + ng < best:
-                        best = g_f[v] + ng
-                        meet_u = v
+                if not exact and ng + g[ot + v] < best:
+                    # a link to a node the other side has only opened: not a meeting yet, but the
+                    # cheapest such link joins the path if it beats the meeting's own
+                    best = ng + g[ot + v]
+                    if forward:
+                        meet_u = u
                         meet_v = v
-                    hv = _piecewise_h(float(vx), float(vy), wpb, progb, remb, True,
-                                      iv, ivt, iveps, sx, sy, lx, ly, inv_l2, kind, weight, beta, dspan,
-                                      balanced)
-                    if size_b >= kb.shape[0]:
-                        return _EMPTY_PATH, np.inf, expanded, generated, -1, -1, True
-                    size_b = heap4_push(kb, nb, size_b, ng + hv - TIE_EPS * ng, v)
-                    generated += 1
-            if met:
-                break
-    if meet_u < 0:
-        return _EMPTY_PATH, np.inf, expanded, generated, -1, -1, False
-    # path: S ... meet_u (forward parents), then meet_v ... G (backward parents)
-    nf_len = _chain_length(par_f, meet_u, s)
-    nb_len = 0
-    if bidirectional:
-        nb_len = _chain_length(par_b, meet_v, goal)
-        if meet_u == meet_v:
-            nb_len -= 1
-    path = np.empty((nf_len + nb_len, 2), np.int64)
-    v = meet_u
-    for i in range(nf_len - 1, -1, -1):
-        path[i, 0] = v % w
-        path[i, 1] = v // w
-        v = par_f[v]
-    if bidirectional:
-        v = meet_v if meet_u != meet_v else par_b[meet_v]
-        for i in range(nf_len, nf_len + nb_len):
-            path[i, 0] = v % w
-            path[i, 1] = v // w
-            v = par_b[v]
-    return path, best, expanded, generated, meet_u, meet_v, False
+                    else:
+                        meet_u = v
+                        meet_v = u
+            sm = st[me + v]
+            if sm == closed:
+                continue
+            if sm != opened or ng < g[me + v]:
+                g[me + v] = ng
+                par[me + v] = u
+                st[me + v] = opened
+                if exact and bidirectional and sv >= opened and ng + g[ot + v] < best:
+                    best = ng + g[ot + v]                # a connection through v (exact mode's μ)
+                    meet_u = v
+                    meet_v = v
+                # the piecewise evaluation F = G + H_i (Eq. 1, 6, 7)
+                x = float(v % wp)
+                y = float(v // wp)
+                if balanced:
+                    # exact mode: the average potential (h(n, target) - h(n, root)) / 2 of each
+                    # side; the two sides' keys sum to a lower bound on any S-G path between them
+                    hv = 0.5 * (_norm(kind, x - tx, y - ty) - _norm(kind, x - rx, y - ry))
+                else:
+                    t = ((x - sx) * lx + (y - sy) * ly) * inv_l2      # foot of n on S→G (Eq. 4)
+                    hv = _norm(kind, x - tx, y - ty)
+                    if (t if forward else 1.0 - t) < pm:
+                        # guided by M: the detour by way of M, h(n, M) + h(M, T) - h(n, T) >= 0,
+                        # added with the weight λ (1: head for M first; 0: straight for T)
+                        hv += guide * (_norm(kind, x - mx, y - my) + rm - hv)
+                    j = 1
+                    while j < nseg and ivt[j] <= t:
+                        j += 1                                     # the interval i of n
+                    hv *= ivw[j - 1]                               # the interval's adaptive weight
+                    if beta > 0.0:
+                        d = _segment_distance(x, y, iv[j - 1, 0], iv[j - 1, 1], iv[j, 0], iv[j, 1])
+                        eps = iveps[j - 1]
+                        if d - eps >= dspan:
+                            hv += beta * cap_exp        # beyond d_cap the penalty is a constant
+                        elif d > eps:
+                            hv += beta * (np.exp(d - eps) - 1.0)        # penalty term C_i (Eq. 5)
+                key = ng + hv - TIE_EPS * ng
+                if forward:
+                    size_f = heap4_push(kf, nf, size_f, key, v)
+                else:
+                    size_b = heap4_push(kb, nb, size_b, key, v)
+                generated += 1
+        if met:
+            break
+    return best, expanded, generated, meet_u, meet_v
 
 
-# ----------------------------------------------------------------------------- workspace
-class _Workspace:
-    """Search buffers reused across queries on grids of the same size (stamped, never cleared)."""
-
-    def __init__(self, n: int) -> None:
-        self.g_f = np.empty(n, np.float64)
-        self.g_b = np.empty(n, np.float64)
-        self.par_f = np.empty(n, np.int64)
-        self.par_b = np.empty(n, np.int64)
-        self.mark_f = np.zeros(n, np.int64)
-        self.mark_b = np.zeros(n, np.int64)
-        self.base = 2
-        self.heap_f = self.heap_b = ()
-        self.grow_heaps(2 * n + 64)
-
-    def grow_heaps(self, cap: int) -> None:
-        """(Re)allocate both open lists with room for ``cap`` entries each."""
-        self.heap_f = (np.empty(cap, np.float64), np.empty(cap, np.int32))
-        self.heap_b = (np.empty(cap, np.float64), np.empty(cap, np.int32))
-
-    def next_base(self) -> int:
-        self.base += 2
-        return self.base
+def _join(ws: Workspace, par: np.ndarray, meet_u: int, meet_v: int, bidirectional: bool) -> np.ndarray:
+    """The path S … meet_u (forward parents), then meet_v … G (backward parents), as cells."""
+    head = trace_path(par[:ws.n], meet_u, ws.wp, PAD)
+    if not bidirectional:
+        return head
+    tail = trace_path(par[ws.n:], meet_v, ws.wp, PAD)[::-1]        # meet_v first, G last
+    if meet_u == meet_v:
+        tail = tail[1:]
+    return np.concatenate([head, tail])
 
 
-_WORKSPACES: dict[int, _Workspace] = {}
+# ----------------------------------------------------------------------------- per-grid state
+class _GridState:
+    """What BJA* keeps per grid (cached weakly on the :class:`GridMap`; queries on a grid hold its
+    workspace's lock): the legality masks on the padded flat grid per neighbourhood, and the
+    search buffers of both sides (one :class:`SearchSide` of ``2n`` entries, forward then backward,
+    plus the backward open list)."""
+
+    def __init__(self, grid: GridMap, ws: Workspace) -> None:
+        self.grid = weakref.ref(grid)
+        self.ws = ws
+        self.offs = (MOVES_24[:, 1] * ws.wp + MOVES_24[:, 0]).astype(np.int64)   # flat move offsets
+        self.buffers = SearchSide(2 * ws.n)
+        self.back_heap = heap4_new(16)
+        self._masks: dict[tuple[int, bool], np.ndarray] = {}
+
+    def masks(self, neighbourhood: int, double_moves: bool) -> np.ndarray:
+        """Forward then backward legality masks (``2n`` entries): forward bit k of u =
+        :func:`move_masks` (move k from u legal); backward bit k of u = move k into u legal (forward
+        bit k of ``u - offs[k]``). Padding cells have no legal move. Without ``double_moves`` the
+        bits of the moves (±2, 0), (0, ±2), (±2, ±2) are cleared (see :data:`DOUBLE_MOVES`)."""
+        key = (neighbourhood, bool(double_moves))
+        if key not in self._masks:
+            grid, ws = self.grid(), self.ws
+            h, w = grid.height, grid.width
+            fwd = np.zeros((ws.hp, ws.wp), np.uint32)
+            fwd[PAD:PAD + h, PAD:PAD + w] = move_masks(grid.blocked, neighbourhood).reshape(h, w)
+            if not double_moves:
+                fwd &= ~DOUBLE_MOVES
+            bwd = np.zeros_like(fwd)
+            for k, (dx, dy) in enumerate(MOVES_24.tolist()[:neighbourhood]):
+                src = fwd[PAD - dy:PAD - dy + h, PAD - dx:PAD - dx + w]       # the move's sources
+                bwd[PAD:PAD + h, PAD:PAD + w] |= src & np.uint32(1 << k)
+            self._masks[key] = np.concatenate([fwd.ravel(), bwd.ravel()])
+        return self._masks[key]
+
+    def heaps(self, moves: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Forward and backward open lists, each with room for ``moves × n + 1`` entries."""
+        kf, nf = self.buffers.heap(moves)
+        if self.back_heap[0].shape[0] < moves * self.ws.n + 1:
+            self.back_heap = heap4_new(moves * self.ws.n + 1)
+        return kf, nf, *self.back_heap
 
 
-def _workspace(n: int) -> _Workspace:
-    if n not in _WORKSPACES:
-        if len(_WORKSPACES) >= 4:
-            _WORKSPACES.pop(next(iter(_WORKSPACES)))
-        _WORKSPACES[n] = _Workspace(n)
-    return _WORKSPACES[n]
+_STATES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _state(grid: GridMap) -> _GridState:
+    st = _STATES.get(grid)
+    if st is None:
+        st = _STATES[grid] = _GridState(grid, workspace(grid))
+    return st
 
 
 # ----------------------------------------------------------------------------- way-points
-def _waypoints(points: list[tuple[int, int]], progress: np.ndarray,
-               kind: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Way-points of one side (root first, target last; repeats dropped), their progress from that
-    side, and the H-cost from each way-point to the target along the way-points."""
-    keep = [0] + [i for i in range(1, len(points)) if points[i] != points[i - 1]]
-    if len(keep) == 1:
-        keep.append(0)
-    wp = np.array([points[i] for i in keep], np.float64)
-    prog = np.array([progress[i] for i in keep], np.float64)
-    rem = np.zeros(len(keep), np.float64)
-    for i in range(len(keep) - 2, -1, -1):
-        rem[i] = rem[i + 1] + _norm(kind, wp[i, 0] - wp[i + 1, 0], wp[i, 1] - wp[i + 1, 1])
-    return wp, prog, rem
+def _guidance(s: tuple[int, int], g: tuple[int, int], meeting: tuple[int, int] | None,
+              kind: int) -> tuple[list[list[float]], list[list[tuple[int, int]]]]:
+    """Each side's base-heuristic way-points (root, M, target — or root, target without M), and its
+    row of the kernel's ``ways`` (padded coordinates): target, M, the side's progress at M (``t``
+    on S→G forward, ``1 - t`` backward; -1 without M), H(M, target), root. Plain Python: a few
+    floats."""
+    rows, sides = [], []
+    t_m = _progress([meeting], s, g)[0] if meeting is not None else 0.0
+    for root, target, p_m in ((s, g, t_m), (g, s, 1.0 - t_m)):
+        tx, ty, rx, ry = target[0] + PAD, target[1] + PAD, root[0] + PAD, root[1] + PAD
+        if meeting is None or meeting == root or meeting == target:
+            sides.append([root, target])
+            rows.append([tx, ty, 0.0, 0.0, -1.0, 0.0, rx, ry])
+            continue
+        sides.append([root, meeting, target])
+        rem = _norm(kind, float(meeting[0] - target[0]), float(meeting[1] - target[1]))
+        rows.append([tx, ty, meeting[0] + PAD, meeting[1] + PAD, p_m, rem, rx, ry])
+    return rows, sides
 
 
-def _progress(cells, start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray:
-    """Projection parameter t of each cell on S→G (0 at S, 1 at G)."""
-    d = np.subtract(goal, start).astype(np.float64)
-    l2 = float(d @ d)
-    if l2 == 0.0:
-        return np.zeros(len(cells))
-    return (np.asarray(cells, np.float64).reshape(-1, 2) - start) @ d / l2
+def _progress(cells, start: tuple[int, int], goal: tuple[int, int]) -> list[float]:
+    """Projection parameter t of each cell on S→G (0 at S, 1 at G); plain Python for a few points."""
+    dx, dy = goal[0] - start[0], goal[1] - start[1]
+    l2 = dx * dx + dy * dy
+    if l2 == 0:
+        return [0.0] * len(cells)
+    return [((x - start[0]) * dx + (y - start[1]) * dy) / l2 for x, y in cells]
 
 
 def _intervals(s: tuple[int, int], g: tuple[int, int], jumps: list[tuple[int, int]],
@@ -481,17 +458,36 @@ def _intervals(s: tuple[int, int], g: tuple[int, int], jumps: list[tuple[int, in
     the interval, so the detour around an obstacle on the line is not penalised while the open
     stretches keep the tight band ε."""
     pts = [s] + [j for j in jumps if j != s and j != g] + [g]
-    iv = np.array(pts, np.float64)
     ivt = _progress(pts, s, g)
-    iveps = np.full(len(pts) - 1, epsilon)
+    iveps = [epsilon] * (len(pts) - 1)
     if selection is not None and len(selection.runs):
-        t_run = _progress(selection.flanks.mean(axis=1), s, g)         # each run's centre on S→G
-        which = np.clip(np.searchsorted(ivt, t_run, side="right") - 1, 0, len(iveps) - 1)
-        np.maximum.at(iveps, which, epsilon + 0.5 * selection.d1)
-    return iv, ivt, iveps
+        mids = [((a[0] + b[0]) / 2, (a[1] + b[1]) / 2) for a, b in selection.flanks.tolist()]
+        for t, d1 in zip(_progress(mids, s, g), selection.d1.tolist(), strict=True):
+            i = min(max(bisect_right(ivt, t) - 1, 0), len(iveps) - 1)   # the run's interval
+            iveps[i] = max(iveps[i], epsilon + 0.5 * d1)
+    return np.array(pts, np.float64), np.array(ivt, np.float64), np.array(iveps, np.float64)
 
 
 # ----------------------------------------------------------------------------- public API
+_CHECKED: dict[tuple, dict[str, Any]] = {}
+
+
+def _checked_options(name: str, options: dict[str, Any]) -> dict[str, Any]:
+    """:func:`_check_options`, remembered for option sets seen before (a query then pays a dict
+    look-up, not the checks). The returned dict is shared: read it, never change it."""
+    try:
+        key = (name, *sorted((k, type(v).__name__, v) for k, v in options.items()))   # True != 1 here
+        hash(key)
+    except TypeError:                                    # an unhashable value: check it every time
+        return _check_options(name, options)
+    opt = _CHECKED.get(key)
+    if opt is None:
+        opt = _check_options(name, options)
+        if len(_CHECKED) < 1024:
+            _CHECKED[key] = opt
+    return opt
+
+
 def _check_options(name: str, options: dict[str, Any]) -> dict[str, Any]:
     unknown = sorted(set(options) - set(OPTIONS))
     if unknown:
@@ -499,10 +495,11 @@ def _check_options(name: str, options: dict[str, Any]) -> dict[str, Any]:
     opt = {"jump_points": True, "bidirectional": True, "neighbourhood": 24, "mode": "fast",
            "heuristic": None, "weight": DEFAULT_WEIGHT, "beta": DEFAULT_BETA, "epsilon": DEFAULT_EPSILON,
            "d_cap": DEFAULT_D_CAP,
-           "jump_threshold": 3, "meeting_step": 10,
-           "alternation": DEFAULT_ALTERNATION}
+           "jump_threshold": 3, "meeting_step": 10, "meeting_weight": DEFAULT_MEETING_WEIGHT,
+           "alternation": DEFAULT_ALTERNATION, "double_moves": True,
+           "dense_weight": DEFAULT_DENSE_WEIGHT}
     opt.update(options)
-    for key in ("jump_points", "bidirectional"):
+    for key in ("jump_points", "bidirectional", "double_moves"):
         if not isinstance(opt[key], (bool, np.bool_)):
             raise ValueError(f"{name}: option {key} must be True or False, got {opt[key]!r}")
     if opt["neighbourhood"] not in (8, 24) or isinstance(opt["neighbourhood"], bool):
@@ -521,11 +518,17 @@ def _check_options(name: str, options: dict[str, Any]) -> dict[str, Any]:
                          f"({sorted(h for h in admissible if h)}), got heuristic={opt['heuristic']!r}")
     if opt["mode"] == "exact" and opt["weight"] != 1.0 and "weight" in options:
         raise ValueError(f"{name}: mode='exact' needs weight=1 (an inflated heuristic is not admissible)")
-    for key in ("weight", "beta", "epsilon", "d_cap"):
+    if opt["mode"] == "exact" and opt["dense_weight"] not in (None, 1, 1.0) and "dense_weight" in options:
+        raise ValueError(f"{name}: mode='exact' needs dense_weight=1 (an inflated heuristic is not "
+                         "admissible)")
+    for key in ("weight", "beta", "epsilon", "d_cap", "meeting_weight") + (
+            ("dense_weight",) if opt["dense_weight"] is not None else ()):
         val = opt[key]
         if isinstance(val, bool) or not isinstance(val, (int, float, np.floating, np.integer)) \
                 or not np.isfinite(val) or val < 0:
             raise ValueError(f"{name}: option {key} must be a finite number >= 0, got {val!r}")
+    if not 0 <= opt["meeting_weight"] <= 1:
+        raise ValueError(f"{name}: option meeting_weight must be in [0, 1], got {opt['meeting_weight']!r}")
     if opt["d_cap"] < opt["epsilon"]:
         raise ValueError(f"{name}: option d_cap ({opt['d_cap']}) must be >= epsilon ({opt['epsilon']})")
     return opt
@@ -537,20 +540,26 @@ def bja_star(grid: GridMap | np.ndarray, start: tuple[int, int], goal: tuple[int
 
     Options (each improvement is a switch; unknown options raise ``ValueError``):
 
-    * ``jump_points=True`` — jump points on S→G split the piecewise heuristic (§2.1.2);
-    * ``bidirectional=True`` — forward and backward search towards the meeting node (§2.1.3);
+    * ``jump_points=True`` — jump points on S→G split it into the piecewise intervals (§2.1.2);
+    * ``bidirectional=True`` — forward and backward search by way of the meeting node (§2.1.3);
     * ``neighbourhood=24`` — 24 (with the open-area rule) or 8 (§2.1.1);
     * ``mode="fast"`` — stop at the first meeting (the paper); ``"exact"``: optimal for the
       neighbourhood (admissible keys, bidirectional bound);
     * ``heuristic=None`` — base H of the fast mode: ``"nbh"`` (default; the neighbourhood's
       free-space cost), ``"octile"``, ``"euclidean"`` (Eq. 3), ``"manhattan"`` (Eq. 2);
-    * ``beta``, ``epsilon``, ``d_cap`` — penalty term ``C_i = β·(exp(min(d_n, d_cap) − ε) − 1)`` for
-      ``d_n > ε`` (Eq. 5); ``beta=0`` switches it off;
+    * ``beta``, ``epsilon``, ``d_cap`` — penalty term ``C_i = β·(exp(min(d_n − ε_i, d_cap − ε)) − 1)``
+      for ``d_n > ε_i`` (Eq. 5), ``ε_i`` = ``epsilon`` widened by half the thickest obstacle run in
+      interval i; ``beta=0`` switches it off;
+    * ``weight=1`` — factor on H in the fast mode (not in the paper; > 1 is greedier);
     * ``jump_threshold=3`` — cells a free stretch of S→G must span to get a jump point;
-    * ``meeting_step=10`` — the step m of the meeting-node search (Fig. 4).
+    * ``meeting_step=10`` — the step m of the meeting-node search (Fig. 4);
+    * ``alternation="strict"`` — one expansion per side in turn, or ``"cardinality"`` (the side
+      with the smaller open list expands).
 
-    ``result.info`` holds ``jump_points`` (k×2), ``meeting_node``, ``intervals`` (the way-point
-    polylines of each side), ``cost``, ``mode`` and the full ``jump_selection``/``meeting`` records.
+    ``result.info`` holds ``jump_points`` (k×2), ``meeting_node``, ``intervals`` (``points`` S, J1…G
+    and their bands ``epsilon``; ``heuristic_forward``/``_backward`` the way-points of each side's
+    H), ``cost``, ``meet`` (the joining link), ``mode`` and the full ``jump_selection`` /
+    ``meeting`` records.
     """
     return _bja(grid, start, goal, "bja_star", options)
 
@@ -575,7 +584,7 @@ def _ablation(grid, start, goal, name: str, options: dict[str, Any], **fixed: bo
 
 
 def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, Any]) -> PlanResult:
-    opt = _check_options(name, options)
+    opt = _checked_options(name, options)
     if not isinstance(grid, GridMap):
         grid = GridMap.from_array(grid)
     s = grid.check_cell(start, "start")
@@ -596,7 +605,7 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     jumps: list[tuple[int, int]] = []
     if opt["jump_points"]:
         selection = select_jump_points(blocked, s, g, int(opt["jump_threshold"]))
-        jumps = [tuple(int(c) for c in j) for j in selection.jump_points]
+        jumps = [(x, y) for x, y in selection.jump_points.tolist()]
     meeting: MeetingNode | None = None
     if bidirectional:
         meeting = find_meeting_node(blocked, s, g, int(opt["meeting_step"]))
@@ -610,37 +619,39 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
         info.update(cost=0.0, intervals={"forward": np.array([s], np.int64)}, meet=(s, s))
         return PlanResult(True, np.array([s], np.int64), 1, 1, time.perf_counter() - t0, "ok", name, info)
     # §2.1.4 the base heuristic H leads each side to its target through the meeting node
-    fpts = [s, meeting.cell, g] if bidirectional and not exact else [s, g]
-    bpts = fpts[::-1]
-    wpf, progf, remf = _waypoints(fpts, _progress(fpts, s, g), kind)
-    wpb, progb, remb = _waypoints(bpts, 1.0 - _progress(bpts, s, g), kind)
+    rows, (fpts, bpts) = _guidance(s, g, meeting.cell if bidirectional and not exact else None, kind)
     # ... and the piecewise intervals (S, J1, ..., Jk, G) carry the penalty term, each with its band
     iv, ivt, iveps = _intervals(s, g, jumps, selection, float(opt["epsilon"]))
     info["intervals"] = {"points": iv.astype(np.int64), "epsilon": iveps,
-                         "heuristic_forward": wpf.astype(np.int64)}
+                         "heuristic_forward": np.array(fpts, np.int64)}
     if bidirectional:
-        info["intervals"]["heuristic_backward"] = wpb.astype(np.int64)
-    # §2.1.1 move legality (cached per grid)
-    mask = _masks_for(grid, nbh)
-    moves = MOVES_24
-    costs = move_costs(MOVES_24)
-    ws = _workspace(grid.height * grid.width)
-    while True:
-        out = _search(mask, grid.height, grid.width, moves, costs, nbh,
-                      s[1] * grid.width + s[0], g[1] * grid.width + g[0], bidirectional, exact, kind,
-                      wpf, progf, remf, wpb, progb, remb, iv, ivt, iveps,
-                      weight, beta, float(opt["d_cap"]) - float(opt["epsilon"]),
-                      ALTERNATIONS.index(opt["alternation"]),
-                      ws.g_f, ws.g_b, ws.par_f, ws.par_b, ws.mark_f, ws.mark_b, ws.next_base(),
-                      *ws.heap_f, *ws.heap_b)
-        path, cost, expanded, generated, meet_u, meet_v, overflow = out
-        if not overflow:
-            break
-        ws.grow_heaps(2 * len(ws.heap_f[0]))     # rare: the buffers stay grown for later queries
+        info["intervals"]["heuristic_backward"] = np.array(bpts, np.int64)
+    # §2.1.1 move legality (cached per grid); the search runs on the workspace's padded flat grid,
+    # so every point it measures against is shifted by the padding
+    state = _state(grid)
+    ws = state.ws
+    masks = state.masks(nbh, opt["double_moves"])
+    ways = np.array(rows)
+    # the adaptive weights: `weight` where the interval's stretch of S→G is free, `dense_weight`
+    # where the line crosses an obstacle inside it (its band was widened)
+    dense = weight if opt["dense_weight"] is None or exact else float(opt["dense_weight"])
+    ivw = np.where(iveps > float(opt["epsilon"]), dense, weight)
+    iv += PAD
+    with ws.lock:
+        buf = state.buffers
+        gen = buf.next_gen()
+        kf, nf, kb, nb = state.heaps(nbh)
+        cost, expanded, generated, meet_u, meet_v = _search(
+            masks, ws.n, ws.wp, state.offs, _COSTS_24, ws.index(s), ws.index(g), bidirectional,
+            exact, kind, ways, iv, ivt, iveps, ivw, float(opt["meeting_weight"]), beta,
+            float(opt["d_cap"]) - float(opt["epsilon"]),
+            ALTERNATIONS.index(opt["alternation"]), buf.g, buf.parent, buf.stamp, gen, kf, nf, kb, nb)
+        path = _join(ws, buf.parent, meet_u, meet_v, bidirectional) if meet_u >= 0 else None
     dt = time.perf_counter() - t0
-    if len(path) == 0:
+    if path is None:
         return PlanResult.failure(f"no path from {s} to {g}: the goal is not reachable", method=name,
                                   expanded=int(expanded), generated=int(generated), time_s=dt, info=info)
-    w = grid.width
-    info.update(cost=float(cost), meet=((meet_u % w, meet_u // w), (meet_v % w, meet_v // w)))
+    wp = ws.wp
+    info.update(cost=float(cost), meet=((meet_u % wp - PAD, meet_u // wp - PAD), (meet_v % wp - PAD,
+                                                                                   meet_v // wp - PAD)))
     return PlanResult(True, path, int(expanded), int(generated), dt, "ok", name, info)
