@@ -87,7 +87,7 @@ class PlannerPolicy:
         self._keys[i] = key
         return fresh
 
-    def act(self, i: int) -> np.ndarray:
+    def act(self, i: int) -> Any:
         """The action for sub-env ``i`` now."""
         u = self.envs[i]
         t0 = time.perf_counter()
@@ -107,7 +107,7 @@ class PlannerPolicy:
             r = step.dwa
             keep = np.flatnonzero(r.admissible[:-1])[::4]
             u.set_debug_rollouts(r.trajectories[keep] if len(keep) else None)
-        action = np.asarray(u.command_to_action(*step.command), dtype=np.float32)
+        action = u.command_to_action(*step.command)    # the env's own action type (Box or Discrete)
         self.last_plan_ms[i] = (time.perf_counter() - t0) * 1e3
         return action
 
@@ -122,8 +122,8 @@ class PlannerPolicy:
                 raise ValueError(f"episode_start has {starts.size} entries for {n} envs")
             for i in np.flatnonzero(np.broadcast_to(starts, (n,))):
                 self._keys[i] = None
-        actions = np.stack([self.act(i) for i in range(n)])
-        return (actions if self.vectorised else actions[0]), state
+        actions = [self.act(i) for i in range(n)]
+        return (np.stack(actions) if self.vectorised else actions[0]), state
 
     def __call__(self, observation: Any) -> np.ndarray:
         return self.predict(observation)[0]
