@@ -175,13 +175,14 @@ class ExpertPolicy(PlannerPolicy):
 
 
 class ClassicPolicy(PlannerPolicy):
-    """The paper's "A* + DWA" baseline: raw A* path and the classic DWA of Fox et al. (1997)."""
+    """The paper's "A* + DWA" baseline: the raw A* path (no post-processing, no elastic band, no gap
+    acceptance) tracked by the classic DWA of Fox et al. (1997)."""
 
     def __init__(self, env: Any, dwa_config: ClassicDWAConfig | None = None,
                  fusion: dict[str, Any] | None = None, show_rollouts: bool = False) -> None:
         self.dwa_config = dwa_config or ClassicDWAConfig()
         self.fusion = {"global_method": "astar", "smoothing": False, "conflict_check": False,
-                       **(fusion or {})}
+                       "relax_clearance": 0.0, **(fusion or {})}
         super().__init__(env, show_rollouts)
 
     def make_planner(self, u: Any) -> BJADWAPlanner:

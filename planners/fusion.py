@@ -274,10 +274,11 @@ class BJADWAPlanner:
     @classmethod
     def classic(cls, grid: GridMap, vehicle: VehicleParams | None = None, dt: float = 0.1,
                 **config: object) -> BJADWAPlanner:
-        """The paper's "A* + DWA" baseline: raw A* path, classic (Fox et al.) DWA."""
+        """The paper's "A* + DWA" baseline: raw A* path (no post-processing, elastic band or gap
+        acceptance), classic (Fox et al.) DWA."""
         vehicle = vehicle or VehicleParams()
         cfg = FusionConfig(**{"global_method": "astar", "smoothing": False, "conflict_check": False,
-                              **config})  # type: ignore
+                              "relax_clearance": 0.0, **config})  # type: ignore
         return cls(grid, vehicle, ClassicDWA(vehicle), cfg, dt)
 
     # ------------------------------------------------------------------ global planning
