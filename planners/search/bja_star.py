@@ -11,13 +11,23 @@ Read top to bottom like the paper:
    piecewise intervals (S, J1, …, Jk, G); each interval's safety band widens with the obstacles
    (d1) the line crosses inside it.
 3. **Meeting node (§2.1.3)** M, the free cell nearest the midpoint of S→G
-   (:mod:`planners.search.meeting_node`). The forward search runs from S through M, the backward
-   search from G through M, alternating one expansion each. They meet when a node closed on one
-   side is reached by the other.
-4. **Piecewise evaluation function (§2.1.4).** ``F(n) = G(n) + H_i(n)`` (Eq. 1, 7) in the interval i
-   the node projects into, with ``H_i(n) = H(n) + C_i(n)`` (Eq. 6): ``H`` is the free-space cost to
-   the side's target by way of M, and the penalty term ``C_i`` grows exponentially with the
+   (:mod:`planners.search.meeting_node`). The forward search runs from S, the backward search
+   from G, alternating one expansion each; they meet when a node closed on one side is reached by
+   the other. M guides each side's H with the weight λ = ``meeting_weight``: H adds λ times the
+   detour by way of M (λ = 1: head for M first, the literal reading). Measured, that guidance
+   lengthens paths and costs nodes, so the default is λ = 0 (README "BJA*").
+4. **Piecewise evaluation function (§2.1.4).** ``F(n) = G(n) + w_i·H(n) + C_i(n)`` (Eq. 1, 6, 7) in
+   the interval i the node projects into: ``H`` is the free-space cost to the side's target,
+   ``w_i`` the interval's adaptive weight (``weight``; ``dense_weight`` where S→G crosses an
+   obstacle inside the interval), and the penalty term ``C_i`` grows exponentially with the
    distance ``d_n`` (Eq. 4) from the interval's segment beyond its safety band ε_i (Eq. 5).
+
+Speed: legality masks per grid (forward and backward, so both sides test one bit per move and no
+move leaves the padded map), both sides' ``g``/parent/stamp in one ``2n`` buffer per grid (a side
+switch is an index offset: swapping array variables per expansion cost numba a reference count
+each and doubled the time per node), the heuristic inline in the kernel with scalar way-points,
+the 4-ary heap of ``_heap.py`` and the generation stamps of ``workspace.py`` (nothing of size n is
+cleared per query).
 
 ``mode="fast"`` (the paper's behaviour, the default) stops at the first meeting. ``mode="exact"``
 orders both searches by admissible, consistent keys (no penalty, no way-points, no weight: the
@@ -335,9 +345,14 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndar
                         # guided by M: the detour by way of M, h(n, M) + h(M, T) - h(n, T) >= 0,
                         # added with the weight λ (1: head for M first; 0: straight for T)
                         hv += guide * (_norm(kind, x - mx, y - my) + rm - hv)
-                    j = 1
-                    while j < nseg and ivt[j] <= t:
-                        j += 1                                     # the interval i of n
+                    j = 1                      # the interval i of n: first j with ivt[j] > t
+                    hi = nseg
+                    while j < hi:              # (binary search: a maze line has many intervals)
+                        mid = (j + hi) >> 1
+                        if ivt[mid] <= t:
+                            j = mid + 1
+                        else:
+                            hi = mid
                     hv *= ivw[j - 1]                               # the interval's adaptive weight
                     if beta > 0.0:
                         d = _segment_distance(x, y, iv[j - 1, 0], iv[j - 1, 1], iv[j, 0], iv[j, 1])
@@ -550,11 +565,16 @@ def bja_star(grid: GridMap | np.ndarray, start: tuple[int, int], goal: tuple[int
     * ``beta``, ``epsilon``, ``d_cap`` — penalty term ``C_i = β·(exp(min(d_n − ε_i, d_cap − ε)) − 1)``
       for ``d_n > ε_i`` (Eq. 5), ``ε_i`` = ``epsilon`` widened by half the thickest obstacle run in
       interval i; ``beta=0`` switches it off;
-    * ``weight=1`` — factor on H in the fast mode (not in the paper; > 1 is greedier);
+    * ``weight=1.1`` — the adaptive weight w_i on H in the fast mode (the paper's "adaptive
+      weights", never defined; 1 = none, > 1 greedier); ``dense_weight=None`` — w_i in the
+      intervals where S→G crosses an obstacle (None: ``weight`` everywhere);
+    * ``meeting_weight=0`` — λ, how strongly M guides each side (1 = head for M first);
     * ``jump_threshold=3`` — cells a free stretch of S→G must span to get a jump point;
     * ``meeting_step=10`` — the step m of the meeting-node search (Fig. 4);
     * ``alternation="strict"`` — one expansion per side in turn, or ``"cardinality"`` (the side
-      with the smaller open list expands).
+      with the smaller open list expands);
+    * ``double_moves=True`` — ``False`` drops the moves (±2, 0), (0, ±2), (±2, ±2), which two inner
+      moves replace at the same cost (same optimum, cheaper expansions, more of them).
 
     ``result.info`` holds ``jump_points`` (k×2), ``meeting_node``, ``intervals`` (``points`` S, J1…G
     and their bands ``epsilon``; ``heuristic_forward``/``_backward`` the way-points of each side's
@@ -614,6 +634,7 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
         "meeting_node": meeting.cell if meeting else None, "jump_selection": selection,
         "meeting": meeting, "heuristic": hname, "beta": beta, "epsilon": float(opt["epsilon"]),
         "d_cap": float(opt["d_cap"]), "neighbourhood": nbh, "bidirectional": bidirectional,
+        "weight": weight, "meeting_weight": 0.0 if exact else float(opt["meeting_weight"]),
     }
     if s == g:
         info.update(cost=0.0, intervals={"forward": np.array([s], np.int64)}, meet=(s, s))
@@ -654,4 +675,9 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     wp = ws.wp
     info.update(cost=float(cost), meet=((meet_u % wp - PAD, meet_u // wp - PAD), (meet_v % wp - PAD,
                                                                                    meet_v // wp - PAD)))
-    return PlanResult(True, path, int(expanded), int(generated), dt, "ok", name, info)
+    result = PlanResult(True, path, int(expanded), int(generated), dt, "ok", name, info)
+    if not exact:
+        # a fast-mode link may have been recorded before one of its ends found a cheaper parent:
+        # the path is then cheaper than the link's recorded cost; report the path's own
+        info["cost"] = float(result.length)
+    return result
