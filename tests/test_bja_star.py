@@ -277,10 +277,22 @@ def test_meeting_node_guides_the_bidirectional_search():
     blocked = np.zeros((21, 41), bool)
     blocked[3:18, 18:23] = True                        # a block on the midpoint of S-G
     grid = GridMap.from_array(blocked)
-    r = bja_star(grid, (0, 10), (40, 10))
-    mx, my = r.info["meeting_node"]
-    assert not blocked[my, mx] and (mx, my) in {tuple(c) for c in r.info["intervals"]["heuristic_forward"]}
-    assert validate_path(blocked, r.path, (0, 10), (40, 10)) == (True, "ok")
+    for weight in (0.0, 0.5, 1.0):                     # λ: how strongly M guides each side
+        r = bja_star(grid, (0, 10), (40, 10), meeting_weight=weight)
+        mx, my = r.info["meeting_node"]
+        way_points = {tuple(c) for c in r.info["intervals"]["heuristic_forward"]}
+        assert not blocked[my, mx] and (mx, my) in way_points
+        assert validate_path(blocked, r.path, (0, 10), (40, 10)) == (True, "ok")
+        assert r.info["meeting_weight"] == weight
+
+
+def test_meeting_weight_changes_the_search(den):
+    grid, scen = den
+    free = [bja_star(grid, s.start, s.goal) for s in scen]
+    guided = [bja_star(grid, s.start, s.goal, meeting_weight=1.0) for s in scen]
+    for s, r in zip(scen, guided, strict=True):
+        assert r.success and validate_path(grid.blocked, r.path, s.start, s.goal) == (True, "ok")
+    assert [r.expanded for r in free] != [r.expanded for r in guided]
 
 
 # ----------------------------------------------------------------------------- switches
