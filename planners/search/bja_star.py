@@ -109,6 +109,8 @@ def _move_cells(moves: np.ndarray) -> list[np.ndarray]:
 
 _MOVE_CELLS_24 = _move_cells(MOVES_24)
 _COSTS_24 = move_costs(MOVES_24)                  # Euclidean length of each move
+_MOVES_X = MOVES_24[:, 0].astype(np.float64)
+_MOVES_Y = MOVES_24[:, 1].astype(np.float64)
 #: bits of the "double" moves (±2, 0), (0, ±2), (±2, ±2): each is two inner moves of the same
 #: direction, and where it is legal (open area, both halves free) so are its two halves at the same
 #: total cost — it never shortens a path, it only skips a node, at the price of one more relaxation
@@ -166,9 +168,10 @@ def _norm(kind: int, dx: float, dy: float) -> float:
     return (a - b) * _SQRT5 + (2.0 * b - a) * _SQRT2          # (2,1) and (1,1) moves
 
 
-@njit(cache=True, inline="always")
-def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
-    """Distance from (px, py) to the segment a–b (Eq. 4 when the foot falls inside the segment)."""
+@njit(cache=True)
+def _segment_distance2(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
+    """Squared distance from (px, py) to the segment a–b (Eq. 4 when the foot falls inside the
+    segment); squared, so the penalty's band tests need no square root."""
     ex = bx - ax
     ey = by - ay
     ll = ex * ex + ey * ey
@@ -178,7 +181,7 @@ def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float, by:
         t = min(1.0, max(0.0, t))
     qx = ax + t * ex - px
     qy = ay + t * ey - py
-    return np.sqrt(qx * qx + qy * qy)
+    return qx * qx + qy * qy
 
 
 # ----------------------------------------------------------------------------- the search
@@ -188,7 +191,8 @@ TIE_EPS = 2.0**-30
 
 
 @njit(cache=True)
-def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndarray,
+def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarray, mvy: np.ndarray,
+            costs: np.ndarray,
             s: int, goal: int, bidirectional: bool, exact: bool, kind: int,
             ways: np.ndarray, iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray, ivw: np.ndarray,
             guide: float, beta: float, dspan: float, alternation: int,
@@ -289,6 +293,8 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndar
         tx, ty, mx, my = ways[w, 0], ways[w, 1], ways[w, 2], ways[w, 3]
         pm, rm, rx, ry = ways[w, 4], ways[w, 5], ways[w, 6], ways[w, 7]
         gu = g[me + u]
+        ux = float(u % wp)
+        uy = float(u // wp)
         met = False
         bits = masks[me + u]
         while bits:
@@ -296,7 +302,7 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndar
             bits &= bits - np.uint32(1)
             v = u + sign * offs[k]
             ng = gu + costs[k]
-            sv = st[ot + v]
+            sv = st[ot + v] if bidirectional else 0
             if bidirectional and sv >= opened:
                 if not exact and sv == closed:
                     # fast mode: the first meeting; keep the best link of this expansion
@@ -332,8 +338,8 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndar
                     meet_u = v
                     meet_v = v
                 # the piecewise evaluation F = G + H_i (Eq. 1, 6, 7)
-                x = float(v % wp)
-                y = float(v // wp)
+                x = ux + sign * mvx[k]
+                y = uy + sign * mvy[k]
                 if balanced:
                     # exact mode: the average potential (h(n, target) - h(n, root)) / 2 of each
                     # side; the two sides' keys sum to a lower bound on any S-G path between them
@@ -341,7 +347,7 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndar
                 else:
                     t = ((x - sx) * lx + (y - sy) * ly) * inv_l2      # foot of n on S→G (Eq. 4)
                     hv = _norm(kind, x - tx, y - ty)
-                    if (t if forward else 1.0 - t) < pm:
+                    if guide > 0.0 and (t if forward else 1.0 - t) < pm:
                         # guided by M: the detour by way of M, h(n, M) + h(M, T) - h(n, T) >= 0,
                         # added with the weight λ (1: head for M first; 0: straight for T)
                         hv += guide * (_norm(kind, x - mx, y - my) + rm - hv)
@@ -355,12 +361,12 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndar
                             hi = mid
                     hv *= ivw[j - 1]                               # the interval's adaptive weight
                     if beta > 0.0:
-                        d = _segment_distance(x, y, iv[j - 1, 0], iv[j - 1, 1], iv[j, 0], iv[j, 1])
+                        d2 = _segment_distance2(x, y, iv[j - 1, 0], iv[j - 1, 1], iv[j, 0], iv[j, 1])
                         eps = iveps[j - 1]
-                        if d - eps >= dspan:
+                        if d2 >= (eps + dspan) ** 2:
                             hv += beta * cap_exp        # beyond d_cap the penalty is a constant
-                        elif d > eps:
-                            hv += beta * (np.exp(d - eps) - 1.0)        # penalty term C_i (Eq. 5)
+                        elif d2 > eps * eps:
+                            hv += beta * (np.exp(np.sqrt(d2) - eps) - 1.0)   # penalty term C_i (Eq. 5)
                 key = ng + hv - TIE_EPS * ng
                 if forward:
                     size_f = heap4_push(kf, nf, size_f, key, v)
@@ -663,8 +669,8 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
         gen = buf.next_gen()
         kf, nf, kb, nb = state.heaps(nbh)
         cost, expanded, generated, meet_u, meet_v = _search(
-            masks, ws.n, ws.wp, state.offs, _COSTS_24, ws.index(s), ws.index(g), bidirectional,
-            exact, kind, ways, iv, ivt, iveps, ivw, float(opt["meeting_weight"]), beta,
+            masks, ws.n, ws.wp, state.offs, _MOVES_X, _MOVES_Y, _COSTS_24, ws.index(s), ws.index(g),
+            bidirectional, exact, kind, ways, iv, ivt, iveps, ivw, float(opt["meeting_weight"]), beta,
             float(opt["d_cap"]) - float(opt["epsilon"]),
             ALTERNATIONS.index(opt["alternation"]), buf.g, buf.parent, buf.stamp, gen, kf, nf, kb, nb)
         path = _join(ws, buf.parent, meet_u, meet_v, bidirectional) if meet_u >= 0 else None
