@@ -394,14 +394,14 @@ class _GridState:
     """What BJA* keeps per grid (cached weakly on the :class:`GridMap`; queries on a grid hold its
     workspace's lock): the legality masks on the padded flat grid per neighbourhood, and the
     search buffers of both sides (one :class:`SearchSide` of ``2n`` entries, forward then backward,
-    plus the backward open list)."""
+    and the two open lists)."""
 
     def __init__(self, grid: GridMap, ws: Workspace) -> None:
         self.grid = weakref.ref(grid)
         self.ws = ws
         self.offs = (MOVES_24[:, 1] * ws.wp + MOVES_24[:, 0]).astype(np.int64)   # flat move offsets
         self.buffers = SearchSide(2 * ws.n)
-        self.back_heap = heap4_new(16)
+        self.open_lists = (heap4_new(16), heap4_new(16))
         self._masks: dict[tuple[int, bool], np.ndarray] = {}
 
     def masks(self, neighbourhood: int, double_moves: bool) -> np.ndarray:
@@ -425,11 +425,14 @@ class _GridState:
         return self._masks[key]
 
     def heaps(self, moves: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Forward and backward open lists, each with room for ``moves × n + 1`` entries."""
-        kf, nf = self.buffers.heap(moves)
-        if self.back_heap[0].shape[0] < moves * self.ws.n + 1:
-            self.back_heap = heap4_new(moves * self.ws.n + 1)
-        return kf, nf, *self.back_heap
+        """Forward and backward open lists, each with room for ``moves × n + 1`` entries (a node is
+        pushed at most once per expansion of a neighbour, so they never overflow; ``np.empty``, so
+        pages a search never reaches cost nothing)."""
+        need = moves * self.ws.n + 1
+        if self.open_lists[0][0].shape[0] < need:
+            self.open_lists = (heap4_new(need), heap4_new(need))
+        (kf, nf), (kb, nb) = self.open_lists
+        return kf, nf, kb, nb
 
 
 _STATES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
