@@ -18,6 +18,7 @@ import typing
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
+from bjadwa_env.core.reference import SMOOTHING
 from planners.api import METHODS
 from planners.vehicle import VehicleParams
 
@@ -190,6 +191,17 @@ class ObservationConfig(_Validated):
 
 
 @dataclass(frozen=True)
+class ActionConfig(_Validated):
+    """How actions map onto the (speed, steering) command (see ``bjadwa_env.action``)."""
+
+    type: str = _f("continuous", "'continuous' (Box(-1, 1, (2,)), the default and the DWA's space) or "
+                   "'discrete' (a speeds x steers grid of commands)", choices=("continuous", "discrete"))
+    speeds: int = _f(3, "'discrete': commanded speeds, evenly from min_speed to max_speed", lo=2, hi=64)
+    steers: int = _f(5, "'discrete': steering angles, evenly from -max_steer to max_steer (odd: 0 included)",
+                     lo=2, hi=64)
+
+
+@dataclass(frozen=True)
 class RewardConfig(_Validated):
     """Reward weights; each term is reported in ``info["reward_terms"]``."""
 
@@ -225,12 +237,14 @@ class EnvConfig(_Validated):
                       choices=tuple(METHODS))
     plan_inflation: float = _f(0.4, "plan on the grid inflated by this radius (m; ~ the car's circumscribing "
                                "radius)", lo=0.0)
-    smooth_path: bool = _f(True, "post-process the planned path (planners.smoothing: redundant nodes "
-                           "removed, cubic Bezier corners within the car's curvature limit)")
+    smooth_path: str = _f("full", "post-process the planned path: 'full' (planners.smoothing: redundant "
+                          "nodes removed, cubic Bezier corners within the car's curvature limit), "
+                          "'corners' (Bezier corners only) or 'none'", choices=SMOOTHING)
     goal_tolerance: float = _f(0.5, "success when the ego reference point is this close to the goal (m)",
                                lo=0.0, lo_open=True)
     vehicle: VehicleConfig = _sub(VehicleConfig, "the ego car")
     observation: ObservationConfig = _sub(ObservationConfig, "the observation")
+    action: ActionConfig = _sub(ActionConfig, "the action space")
     reward: RewardConfig = _sub(RewardConfig, "the reward weights")
     traffic: TrafficConfig = _sub(TrafficConfig, "the movers' driver model")
 
@@ -239,9 +253,9 @@ class EnvConfig(_Validated):
 class OncomingConfig(EnvConfig):
     """Oncoming (paper Fig. 16): a two-lane road, parked obstacles in the ego's lane, oncoming cars."""
 
-    smooth_path: bool = _f(False, "post-process the planned path; off here: the A* path keeps to the ego's "
-                           "lane up to each parked obstacle, while line-of-sight shortcuts would cut "
-                           "diagonally across the oncoming lane")
+    smooth_path: str = _f("corners", "post-process the planned path; 'corners' here: the A* path keeps to "
+                          "the ego's lane up to each parked obstacle, where line-of-sight shortcuts "
+                          "('full') would cut diagonally across the oncoming lane", choices=SMOOTHING)
     resolution: float = _f(0.5, "metres per grid cell", lo=0.05, hi=5.0)
     road_length: float = _f(24.0, "road length (m)", lo=6.0, hi=500.0)
     lane_width: float = _f(1.5, "width of each of the two lanes (m)", lo=0.5, hi=10.0)

@@ -27,6 +27,7 @@ import time
 from dataclasses import dataclass, fields
 
 import numpy as np
+from numba import njit
 
 from planners.api import METHODS, plan
 from planners.dwa import ClassicDWA, DWAResult, ImprovedDWA, _DWABase, mover_discs
@@ -44,7 +45,8 @@ class FusionConfig:
     ``lookahead`` (m): the DWA's local goal lies this far beyond the reach of its rollouts
     (``horizon × max_speed``) along the path; ``replan_deviation`` (m); ``blocked_timeout`` (s);
     ``blocker_range`` (m): movers this close to the car are marked when replanning around a blocker;
-    ``goal_tolerance`` (m): the car stops within this distance of the goal.
+    ``goal_tolerance`` (m): the car stops within this distance of the goal; ``relax_clearance`` (m):
+    the reference path is relaxed away from obstacles closer than this (:func:`relax_path`; 0 = off).
 
     Gap acceptance (``conflict_check``): the path ahead (``conflict_distance`` m) is checked against
     the movers' constant-velocity predictions (``conflict_horizon`` s): a path point is in conflict
@@ -53,7 +55,7 @@ class FusionConfig:
     be there. The car then gets a stop line ``stop_buffer`` m before the first conflict — unless it
     can no longer stop before it (it is committed and the DWA's own checks carry it through).
     While a stop line stands, the path is replanned at most every ``conflict_replan_interval`` s
-    with the movers' predicted sweeps (``conflict_horizon`` s) marked as obstacles; a path around
+    with the movers' predicted sweeps (``sweep_horizon`` s) marked as obstacles; a path around
     them replaces the reference, otherwise the car waits.
     """
 
@@ -72,6 +74,8 @@ class FusionConfig:
     conflict_time_buffer: float = 1.0
     stop_buffer: float = 0.3
     conflict_replan_interval: float = 1.0
+    relax_clearance: float = 1.0
+    sweep_horizon: float = 8.0
 
     def __post_init__(self) -> None:
         if self.global_method not in METHODS:
@@ -104,6 +108,120 @@ class FusionStep:
     plan_ms: float = 0.0
 
 
+@njit(cache=True)
+def _bilinear(arr: np.ndarray, res: float, x: float, y: float) -> float:
+    h, w = arr.shape
+    fx = min(max(x / res - 0.5, 0.0), w - 1.0)
+    fy = min(max(y / res - 0.5, 0.0), h - 1.0)
+    ix = min(int(fx), max(w - 2, 0))
+    iy = min(int(fy), max(h - 2, 0))
+    jx = min(ix + 1, w - 1)
+    jy = min(iy + 1, h - 1)
+    ux = fx - ix
+    uy = fy - iy
+    return ((1 - uy) * ((1 - ux) * arr[iy, ix] + ux * arr[iy, jx])
+            + uy * ((1 - ux) * arr[jy, ix] + ux * arr[jy, jx]))
+
+
+@njit(cache=True)
+def _relax(pts: np.ndarray, field: np.ndarray, gx: np.ndarray, gy: np.ndarray, res: float,
+           clearance: float, iterations: int, push: float, smooth: float, max_step: float) -> None:
+    n = pts.shape[0]
+    new = pts.copy()
+    for _ in range(iterations):
+        for i in range(1, n - 1):
+            x, y = pts[i, 0], pts[i, 1]
+            d = _bilinear(field, res, x, y)
+            ax = _bilinear(gx, res, x, y)
+            ay = _bilinear(gy, res, x, y)
+            norm = max(np.hypot(ax, ay), 1e-9)
+            deficit = min(max(clearance - d, 0.0), clearance)
+            sx = push * deficit * ax / norm + smooth * (pts[i - 1, 0] + pts[i + 1, 0] - 2.0 * x)
+            sy = push * deficit * ay / norm + smooth * (pts[i - 1, 1] + pts[i + 1, 1] - 2.0 * y)
+            step = np.hypot(sx, sy)
+            if step > max_step:            # small moves: points never overtake their neighbours
+                sx *= max_step / step
+                sy *= max_step / step
+            cx = x + sx
+            cy = y + sy
+            if _bilinear(field, res, cx, cy) >= min(d, clearance) - 1e-9:
+                new[i, 0] = cx
+                new[i, 1] = cy
+            else:
+                new[i, 0] = x
+                new[i, 1] = y
+        pts[1:n - 1] = new[1:n - 1]
+
+
+def relax_path(grid: GridMap, path: np.ndarray, clearance: float, iterations: int = 60,
+               push: float = 0.3, smooth: float = 0.25, max_step: float = 0.1) -> np.ndarray:
+    """Elastic-band relaxation (Quinlan & Khatib 1993) of a dense reference path: points closer than
+    ``clearance`` m to an obstacle are pushed up the distance transform's gradient, a smoothing term
+    keeps the band taut, the end points stay; no point moves more than ``max_step`` m per iteration.
+    A point is moved only where the move keeps it at least as clear as before, so the relaxed path is
+    never closer to obstacles (of ``grid``) than the original."""
+    pts = np.array(path, dtype=np.float64)
+    if len(pts) < 3:
+        return pts
+    res = float(grid.resolution)
+    # boundary distance (m) of every cell centre ≈ centre distance − half a cell; its gradient
+    field = np.ascontiguousarray(np.maximum(grid.clearance - 0.5 * res, 0.0))
+    gy, gx = np.gradient(field, res)
+    _relax(pts, field, np.ascontiguousarray(gx), np.ascontiguousarray(gy), res, float(clearance),
+           int(iterations), float(push), float(smooth), float(max_step))
+    return pts
+
+
+@njit(cache=True)
+def _conflict_zone(pts: np.ndarray, pos: np.ndarray, vel: np.ndarray, reach: np.ndarray, horizon: float,
+                   e_in: np.ndarray, e_out: np.ndarray) -> int:
+    """Gap acceptance on sampled path points ``pts (J, 2)``: mover disc ``m`` occupies point ``j``
+    while ``|pos_m + vel_m·t − pts_j| <= reach_m`` (``t`` in ``[t_in, t_out]``); a clash is an
+    occupancy within ``horizon`` s overlapping the car's stay ``[e_in_j, e_out_j]``. Returns the first
+    point of the swept stretch (points the clashing movers will ever pass) that contains the first
+    clash, or -1 when nothing clashes."""
+    nj = pts.shape[0]
+    nm = pos.shape[0]
+    t_in = np.empty((nj, nm))
+    t_out = np.empty((nj, nm))
+    for j in range(nj):
+        for m in range(nm):
+            dx = pos[m, 0] - pts[j, 0]
+            dy = pos[m, 1] - pts[j, 1]
+            a = vel[m, 0] * vel[m, 0] + vel[m, 1] * vel[m, 1]
+            b = 2.0 * (dx * vel[m, 0] + dy * vel[m, 1])
+            c = dx * dx + dy * dy - reach[m] * reach[m]
+            if a < 1e-9:
+                t_in[j, m], t_out[j, m] = (0.0, np.inf) if c <= 0.0 else (np.inf, -np.inf)
+                continue
+            disc = b * b - 4.0 * a * c
+            if disc < 0.0:
+                t_in[j, m], t_out[j, m] = np.inf, -np.inf
+                continue
+            root = np.sqrt(disc)
+            t_in[j, m] = max((-b - root) / (2.0 * a), 0.0)
+            t_out[j, m] = (-b + root) / (2.0 * a)
+    for j in range(nj):
+        for m in range(nm):
+            if (t_out[j, m] >= 0.0 and t_in[j, m] <= horizon and t_in[j, m] <= e_out[j]
+                    and t_out[j, m] >= e_in[j]):
+                # walk back while any mover clashing here will ever pass the point before
+                start = j
+                while start > 0:
+                    swept = False
+                    for q in range(nm):
+                        cq = (t_out[j, q] >= 0.0 and t_in[j, q] <= horizon and t_in[j, q] <= e_out[j]
+                              and t_out[j, q] >= e_in[j])
+                        if cq and t_out[start - 1, q] >= 0.0:
+                            swept = True
+                            break
+                    if not swept:
+                        break
+                    start -= 1
+                return start
+    return -1
+
+
 def resample_polyline(points: np.ndarray, spacing: float) -> np.ndarray:
     """Insert points so that consecutive points of the polyline are at most ``spacing`` apart."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
@@ -111,9 +229,9 @@ def resample_polyline(points: np.ndarray, spacing: float) -> np.ndarray:
         return pts.copy()
     seg = np.diff(pts, axis=0)
     n = np.maximum(1, np.ceil(np.hypot(seg[:, 0], seg[:, 1]) / spacing).astype(np.int64))
-    parts = [pts[i] + seg[i] * (np.arange(n[i])[:, None] / n[i]) for i in range(len(seg))]
-    parts.append(pts[-1:])
-    return np.concatenate(parts)
+    idx = np.repeat(np.arange(len(seg)), n)
+    frac = (np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)) / n[idx]
+    return np.concatenate([pts[idx] + seg[idx] * frac[:, None], pts[-1:]])
 
 
 class BJADWAPlanner:
@@ -182,12 +300,18 @@ class BJADWAPlanner:
             if result.success:
                 path, self.last_sharp_turn = self._post_process(base, result.path)
                 break
+        relax_grid = self.grid if extra_blocked is None else self.grid.with_blocked(extra_blocked)
         self.global_plan_ms += (time.perf_counter() - t0) * 1e3
         if path is None:
             return None
         path = np.concatenate([np.asarray(start_xy, float)[None], path[1:-1],
                                np.asarray(goal_xy, float)[None]]) if len(path) >= 2 else path
-        return resample_polyline(path, 0.5 * self.grid.resolution)
+        path = resample_polyline(path, min(0.25, 0.5 * self.grid.resolution))
+        if self.config.relax_clearance > 0:
+            # relaxed away from the obstacles and, when given, the marked movers' sweeps
+            relaxed = relax_path(relax_grid, path, self.config.relax_clearance)
+            path = resample_polyline(relaxed, min(0.25, 0.5 * self.grid.resolution))
+        return path
 
     def _post_process(self, base: GridMap, cells: np.ndarray) -> tuple[np.ndarray, float]:
         """Cell path → world polyline (post-processing of paper §2.3 when ``smoothing``) and the
@@ -303,39 +427,16 @@ class BJADWAPlanner:
         pts = np.stack([np.interp(s_q, self._s, self.reference_path[:, 0]),
                         np.interp(s_q, self._s, self.reference_path[:, 1])], axis=1)
         half_len, half_w = 0.5 * self.vehicle.length, 0.5 * self.vehicle.width
-        # when each mover disc is within R of each path point: |d + v t| <= R, t in [0, T]
-        d = pos[None, :, :] - pts[:, None, :]
-        big_r = rad[None, :] + half_w + cfg.conflict_lateral
-        a = (vel ** 2).sum(axis=1)[None, :]
-        b = 2.0 * (d * vel[None]).sum(axis=2)
-        c = (d ** 2).sum(axis=2) - big_r ** 2
-        still = a < 1e-9
-        disc = b * b - 4.0 * np.where(still, 1.0, a) * c
-        root = np.sqrt(np.maximum(disc, 0.0))
-        a_safe = np.where(still, 1.0, a)
-        t_in = np.where(still, np.where(c <= 0, 0.0, np.inf), (-b - root) / (2 * a_safe))
-        t_out = np.where(still, np.where(c <= 0, np.inf, -np.inf), (-b + root) / (2 * a_safe))
-        t_out = np.where(~still & (disc < 0), -np.inf, t_out)
-        t_in = np.maximum(t_in, 0.0)
-        occupied = (t_out >= 0.0) & (t_in <= cfg.conflict_horizon)
-        if not occupied.any():
-            return None
         # when the car would be at each point (its front entering, its rear leaving)
         v0 = float(state[3])
         vmax = self.vehicle.max_speed
         ds = s_q - s0
         e_in = self._time_to(ds - half_len - cfg.stop_buffer, v0, vmax) - cfg.conflict_time_buffer
         e_out = self._time_to(ds + half_len + cfg.stop_buffer, v0, 0.7 * vmax) + cfg.conflict_time_buffer
-        clash = occupied & (t_in <= e_out[:, None]) & (t_out >= e_in[:, None])
-        rows = np.flatnonzero(clash.any(axis=1))
-        if len(rows) == 0:
+        j = _conflict_zone(pts, pos, vel, rad + half_w + cfg.conflict_lateral, cfg.conflict_horizon,
+                           e_in, e_out)
+        if j < 0:
             return None
-        # wait outside the clashing movers' whole swept stretch, not inside it (that would block
-        # them): walk back from the first clash while those movers will ever pass the point
-        j = int(rows[0])
-        swept = (t_out[:, clash[j]] >= 0.0).any(axis=1)
-        while j > 0 and swept[j - 1]:
-            j -= 1
         s_stop = float(s_q[j]) - half_len - cfg.stop_buffer
         braking = v0 * v0 / (2.0 * self.vehicle.max_accel)
         if s_stop - s0 < braking + 0.05:
@@ -382,7 +483,7 @@ class BJADWAPlanner:
         return abs((turn + np.pi) % (2 * np.pi) - np.pi) <= np.pi / 3
 
     def _sweep_mask(self, state: np.ndarray, movers: MovingObstacles | None) -> np.ndarray | None:
-        """Cells within reach of the movers' constant-velocity sweeps over ``conflict_horizon`` s
+        """Cells within reach of the movers' constant-velocity sweeps over ``sweep_horizon`` s
         (disc radius + half the car's width + ``conflict_lateral``), the car's own cell excepted."""
         pos, vel, rad = mover_discs(movers)
         if len(pos) == 0:
@@ -391,7 +492,7 @@ class BJADWAPlanner:
         res = self.grid.resolution
         mask = np.zeros(self.grid.shape, dtype=bool)
         reach = rad + 0.5 * self.vehicle.width + cfg.conflict_lateral
-        ends = pos + vel * cfg.conflict_horizon
+        ends = pos + vel * cfg.sweep_horizon
         for a, b, r in zip(pos, ends, reach, strict=True):
             lo = np.floor((np.minimum(a, b) - r) / res).astype(int)
             hi = np.floor((np.maximum(a, b) + r) / res).astype(int)
@@ -436,7 +537,7 @@ class BJADWAPlanner:
             mask = self._blockers_mask(state, movers)
             if mask is not None:
                 new = self.plan_reference(state[:2], self.goal, extra_blocked=mask)
-                if new is not None:
+                if new is not None and self._acceptable_detour(state, new):
                     self.set_reference(new)
                     self.replans += 1
                     replanned = "blocked"

@@ -206,7 +206,7 @@ def test_idm_follower_keeps_its_gap_and_pymunk_moves_the_bodies():
     gaps = []
     for _ in range(600):
         before = t.pos.copy()
-        t.update(ego, 0.4, 0.1)
+        t.update(ego, (0.35, 0.2), 0.1)
         vel = t.vel.copy()
         world.step(ego, t, 0.1)
         np.testing.assert_allclose(t.pos, before + vel * 0.1, atol=1e-12)   # pymunk integrated it
@@ -284,8 +284,13 @@ def test_oncoming_path_swerves_into_the_oncoming_lane():
     u = env.unwrapped
     lane_y = u.traffic.lanes.p0[0, 1]
     centre_line = lane_y + 0.5 * u.config.lane_width
-    assert u.reference_path[:, 1].min() < centre_line < u.ego_state[1]
+    path = u.reference_path
+    assert path[:, 1].min() < centre_line < u.ego_state[1]
     assert np.all(u.movers.velocities[:, 0] < 0)   # oncoming: towards the ego
+    # it keeps to the ego's lane until it has to swerve ("corners" smoothing: no shortcuts)
+    first = np.flatnonzero(u.grid.blocked[-2])[0] * u.grid.resolution    # first parked obstacle
+    early = path[:, 0] < first - 2.0
+    assert early.sum() > 10 and np.allclose(path[early, 1], u.ego_state[1])
 
 
 @pytest.mark.parametrize("obs_type", ["flat", "dict"])
@@ -327,3 +332,32 @@ def test_record_video_writes_a_file(tmp_path):
     env.close()
     videos = list(folder.glob("*.mp4"))
     assert videos and videos[0].stat().st_size > 1000
+
+
+def test_patrol_movers_stay_on_their_lines_and_off_obstacles():
+    from bjadwa_env.core.placement import point_clearance
+
+    env = gym.make("bjadwa/Mixed-v0", max_episode_steps=5000, config={"movers": 12})
+    env.reset(seed=3)
+    u = env.unwrapped
+    t, g = u.traffic, u.grid
+    lanes = t.lanes
+    stop = u.command_to_action(0.0, 0.0)
+    reversals = 0
+    last_dir = t.dirn.copy()
+    for _ in range(1500):
+        _, _, te, tr, _ = env.step(stop)
+        if te or tr:
+            break
+        s = np.einsum("ij,ij->i", t.pos - lanes.p0[t.lane], lanes.u[t.lane])
+        rel = t.pos - lanes.p0[t.lane]
+        off = np.abs(lanes.u[t.lane, 0] * rel[:, 1] - lanes.u[t.lane, 1] * rel[:, 0])
+        assert np.all(off < 1e-9)                                   # on its line
+        assert np.all((s > -0.1) & (s < lanes.length[t.lane] + 0.1))   # within its ends (+ one step)
+        for i in range(len(t)):
+            assert point_clearance(g.blocked, g.resolution, t.pos[i, 0], t.pos[i, 1], 1.0) >= t.ext[i, 0]
+        reversals += int(np.count_nonzero(t.dirn != last_dir))
+        last_dir = t.dirn.copy()
+        speeds = np.hypot(*t.vel.T)
+        assert np.all(speeds <= t.v_des + 1e-9)
+    assert reversals > 0
