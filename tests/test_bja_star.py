@@ -463,3 +463,20 @@ def test_fast_mode_options_stay_valid_and_change_the_search(den, options):
     for s, r in zip(scen, other, strict=True):
         assert r.success and validate_path(grid.blocked, r.path, s.start, s.goal) == (True, "ok")
     assert [r.expanded for r in base] != [r.expanded for r in other]
+
+
+def test_threads_sharing_a_grid_get_the_sequential_results():
+    """The per-grid buffers are held under the workspace's lock: concurrent queries on one grid
+    queue up and return exactly what they return one after another."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    blocked = random_grid(np.random.default_rng(11), 48, 48, 0.2)
+    grid = GridMap.from_array(blocked)
+    rng = np.random.default_rng(12)
+    pairs = [two_free_cells(rng, blocked) for _ in range(16)]
+    ref = [bja_star(grid, s, g) for s, g in pairs]
+    with ThreadPoolExecutor(4) as pool:
+        got = list(pool.map(lambda p: bja_star(grid, *p), pairs))
+    for r, o in zip(ref, got, strict=True):
+        assert r.success == o.success and r.expanded == o.expanded
+        assert np.array_equal(r.path, o.path)
