@@ -26,8 +26,9 @@ Speed: legality masks per grid (forward and backward, so both sides test one bit
 move leaves the padded map), both sides' ``g``/parent/stamp in one ``2n`` buffer per grid (a side
 switch is an index offset: swapping array variables per expansion cost numba a reference count
 each and doubled the time per node), the heuristic inline in the kernel with scalar way-points,
-the 4-ary heap of ``_heap.py`` and the generation stamps of ``workspace.py`` (nothing of size n is
-cleared per query).
+indexed 4-ary open lists with decrease-key (a 24-neighbourhood node's cost improves often while it
+is open: lazy deletion popped ~1.7 stale entries per expansion; ~25 % of the time) and the
+generation stamps of ``workspace.py`` (nothing of size n is cleared per query).
 
 ``mode="fast"`` (the paper's behaviour, the default) stops at the first meeting. ``mode="exact"``
 orders both searches by admissible, consistent keys (no penalty, no way-points, no weight: the
@@ -54,7 +55,7 @@ from numba.cpython.unsafe.numbers import trailing_zeros
 from planners.geometry import supercover
 from planners.grid import GridMap
 from planners.result import PlanResult
-from planners.search._heap import heap4_new, heap4_pop, heap4_push
+from planners.search._heap import heap4_new
 from planners.search.astar import trace_path
 from planners.search.jump_points import JumpPointSelection, select_jump_points
 from planners.search.meeting_node import MeetingNode, find_meeting_node
@@ -184,6 +185,62 @@ def _segment_distance2(px: float, py: float, ax: float, ay: float, bx: float, by
     return qx * qx + qy * qy
 
 
+# ----------------------------------------------------------------------------- open lists
+@njit(cache=True, inline="always")
+def _sift_up(keys: np.ndarray, nodes: np.ndarray, pos: np.ndarray, base: int, i: int, key: float,
+             v: int) -> None:
+    """Move the hole at ``i`` up a 4-ary heap until ``key`` fits, then put ``(key, v)`` there,
+    keeping ``pos[base + node]`` = the node's slot."""
+    while i > 0:
+        parent = (i - 1) >> 2
+        pk = keys[parent]
+        if key < pk:
+            keys[i] = pk
+            w = nodes[parent]
+            nodes[i] = w
+            pos[base + w] = i
+            i = parent
+        else:
+            break
+    keys[i] = key
+    nodes[i] = v
+    pos[base + v] = i
+
+
+@njit(cache=True, inline="always")
+def _pop(keys: np.ndarray, nodes: np.ndarray, pos: np.ndarray, base: int, size: int) -> tuple:
+    """Pop the minimum of an indexed 4-ary heap: ``(node, new size)``."""
+    node = nodes[0]
+    size -= 1
+    lk = keys[size]
+    ln = nodes[size]
+    i = 0
+    while True:
+        first = 4 * i + 1
+        if first >= size:
+            break
+        best = first
+        bk = keys[first]
+        last = min(first + 4, size)
+        for j in range(first + 1, last):
+            if keys[j] < bk:
+                bk = keys[j]
+                best = j
+        if bk < lk:
+            keys[i] = bk
+            w = nodes[best]
+            nodes[i] = w
+            pos[base + w] = i
+            i = best
+        else:
+            break
+    if size > 0:
+        keys[i] = lk
+        nodes[i] = ln
+        pos[base + ln] = i
+    return node, size
+
+
 # ----------------------------------------------------------------------------- the search
 #: ties toward larger G folded into the open-list key, ``F - TIE_EPS·G`` (as in ``astar``): the
 #: exact mode's cost is then optimal to a relative 2^-30.
@@ -196,7 +253,7 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
             s: int, goal: int, bidirectional: bool, exact: bool, kind: int,
             ways: np.ndarray, iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray, ivw: np.ndarray,
             guide: float, beta: float, dspan: float, alternation: int,
-            g: np.ndarray, par: np.ndarray, st: np.ndarray, gen: int,
+            g: np.ndarray, par: np.ndarray, st: np.ndarray, pos: np.ndarray, gen: int,
             kf: np.ndarray, nf: np.ndarray, kb: np.ndarray, nb: np.ndarray):
     """Forward (from S) and, if ``bidirectional``, backward (from G) best-first search on the padded
     flat grid of a :class:`~planners.search.workspace.Workspace` (``n`` cells, row stride ``wp``;
@@ -207,9 +264,10 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
     ``masks[u]`` bit k: the move k from u is legal; ``masks[n + u]`` bit k: the move k *into* u
     (from ``u - offs[k]``) is legal, so the backward side relaxes predecessors with one bit test
     too and no move ever leaves the map. ``g``, ``par`` (side-local parent, -1 at the root) and
-    ``st`` follow the workspace's generation stamps (``st == gen`` open, ``gen + 1`` closed); each
-    heap holds ``moves × n + 1`` entries (never overflows). Returns ``(cost, expanded,
-    generated, meet_u, meet_v)``: the joining link runs from ``meet_u`` (forward tree) to
+    ``st`` follow the workspace's generation stamps (``st == gen`` open, ``gen + 1`` closed); the
+    open lists are indexed 4-ary heaps (``pos[me + v]`` = v's slot while it is open, decrease-key
+    on a cheaper G, so each holds every open node once and ``n + 1`` entries suffice). Returns
+    ``(cost, expanded, generated, meet_u, meet_v)``: the joining link runs from ``meet_u`` (forward tree) to
     ``meet_v`` (backward tree); ``meet_u < 0`` when no path exists.
     """
     sx = float(s % wp)
@@ -227,14 +285,16 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
     g[s] = 0.0
     par[s] = -1
     st[s] = opened
-    size_f = heap4_push(kf, nf, 0, 0.0, s)
+    _sift_up(kf, nf, pos, 0, 0, 0.0, s)
+    size_f = 1
     size_b = 0
     generated = 1
     if bidirectional:
         g[n + goal] = 0.0
         par[n + goal] = -1
         st[n + goal] = opened
-        size_b = heap4_push(kb, nb, 0, 0.0, goal)
+        _sift_up(kb, nb, pos, n, 0, 0.0, goal)
+        size_b = 1
         generated += 1
     expanded = 0
     best = np.inf          # μ: cost of the best S–G connection seen so far
@@ -254,7 +314,7 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
             if size_f == 0:
                 break
             top_f = kf[0]
-            u, size_f = heap4_pop(kf, nf, size_f)
+            u, size_f = _pop(kf, nf, pos, 0, size_f)
             me = 0                         # offset of this side's entries, ot: the other side's
             ot = n
             sign = 1
@@ -263,14 +323,12 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
             if size_b == 0:
                 break
             top_b = kb[0]
-            u, size_b = heap4_pop(kb, nb, size_b)
+            u, size_b = _pop(kb, nb, pos, n, size_b)
             me = n
             ot = 0
             sign = -1
             w = 1
-        if st[me + u] == closed:
-            continue                       # stale entry (lazy deletion)
-        st[me + u] = closed
+        st[me + u] = closed                # (no stale entries: decrease-key keeps one per node)
         if bidirectional:
             side = 1 - side
         if balanced and best <= top_f + top_b:
@@ -330,6 +388,7 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
             if sm == closed:
                 continue
             if sm != opened or ng < g[me + v]:
+                fresh = sm != opened           # not on this side's open list yet (else: decrease-key)
                 g[me + v] = ng
                 par[me + v] = u
                 st[me + v] = opened
@@ -369,9 +428,13 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
                             hv += beta * (np.exp(np.sqrt(d2) - eps) - 1.0)   # penalty term C_i (Eq. 5)
                 key = ng + hv - TIE_EPS * ng
                 if forward:
-                    size_f = heap4_push(kf, nf, size_f, key, v)
+                    if fresh:
+                        size_f += 1
+                    _sift_up(kf, nf, pos, 0, size_f - 1 if fresh else pos[v], key, v)
                 else:
-                    size_b = heap4_push(kb, nb, size_b, key, v)
+                    if fresh:
+                        size_b += 1
+                    _sift_up(kb, nb, pos, n, size_b - 1 if fresh else pos[n + v], key, v)
                 generated += 1
         if met:
             break
@@ -401,6 +464,7 @@ class _GridState:
         self.ws = ws
         self.offs = (MOVES_24[:, 1] * ws.wp + MOVES_24[:, 0]).astype(np.int64)   # flat move offsets
         self.buffers = SearchSide(2 * ws.n)
+        self.pos = np.empty(2 * ws.n, np.int32)           # each open node's slot in its open list
         self.open_lists = (heap4_new(16), heap4_new(16))
         self._masks: dict[tuple[int, bool], np.ndarray] = {}
 
@@ -424,11 +488,10 @@ class _GridState:
             self._masks[key] = np.concatenate([fwd.ravel(), bwd.ravel()])
         return self._masks[key]
 
-    def heaps(self, moves: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Forward and backward open lists, each with room for ``moves × n + 1`` entries (a node is
-        pushed at most once per expansion of a neighbour, so they never overflow; ``np.empty``, so
-        pages a search never reaches cost nothing)."""
-        need = moves * self.ws.n + 1
+    def heaps(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Forward and backward open lists, ``n + 1`` entries each: indexed heaps with decrease-key
+        hold every open node once, so they never overflow."""
+        need = self.ws.n + 1
         if self.open_lists[0][0].shape[0] < need:
             self.open_lists = (heap4_new(need), heap4_new(need))
         (kf, nf), (kb, nb) = self.open_lists
@@ -670,12 +733,13 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     with ws.lock:
         buf = state.buffers
         gen = buf.next_gen()
-        kf, nf, kb, nb = state.heaps(nbh)
+        kf, nf, kb, nb = state.heaps()
         cost, expanded, generated, meet_u, meet_v = _search(
             masks, ws.n, ws.wp, state.offs, _MOVES_X, _MOVES_Y, _COSTS_24, ws.index(s), ws.index(g),
             bidirectional, exact, kind, ways, iv, ivt, iveps, ivw, float(opt["meeting_weight"]), beta,
             float(opt["d_cap"]) - float(opt["epsilon"]),
-            ALTERNATIONS.index(opt["alternation"]), buf.g, buf.parent, buf.stamp, gen, kf, nf, kb, nb)
+            ALTERNATIONS.index(opt["alternation"]), buf.g, buf.parent, buf.stamp, state.pos, gen,
+            kf, nf, kb, nb)
         path = _join(ws, buf.parent, meet_u, meet_v, bidirectional) if meet_u >= 0 else None
     dt = time.perf_counter() - t0
     if path is None:
