@@ -1,7 +1,8 @@
 """BJA* against our A* and the compiled C++ A* (``pyastar2d``) on the Moving AI maps.
 
-For each map the ``--count`` longest scenarios are planned by every configuration (each ``--repeat``
-times, keeping the fastest run, so a busy machine disturbs the numbers less); the median time,
+For each map the ``--count`` longest scenarios are planned by every configuration, round robin
+(per scenario and repeat every configuration runs once in turn, so all see the same machine load;
+each keeps its fastest of ``--repeat`` runs); the median time,
 nodes expanded, length ÷ the Moving AI (octile) optimum and turns go to
 ``benchmarks/results/bja_star.json`` and a markdown table is printed. ``pyastar2d`` (optional
 ``bench`` extra) cuts corners and prices a diagonal like a straight step, so it solves an easier
@@ -44,6 +45,23 @@ def longest(scen_path: Path, count: int):
     return scen[:count]
 
 
+def _pyastar(grid: GridMap):
+    """``scenario -> seconds`` of one pyastar2d query (the ``bench`` extra), or None if absent."""
+    try:
+        import pyastar2d
+    except ImportError:
+        return None
+    weights = np.where(grid.blocked, np.inf, 1.0).astype(np.float32)
+
+    def run(sc) -> float:
+        t0 = time.perf_counter()
+        pyastar2d.astar_path(weights, (sc.start[1], sc.start[0]), (sc.goal[1], sc.goal[0]),
+                             allow_diagonal=True)
+        return time.perf_counter() - t0
+
+    return run
+
+
 def run_map(name: str, count: int, configs: dict, extra: dict, repeat: int = 3) -> dict:
     grid = GridMap.from_movingai(ROOT / "data" / "movingai" / f"{name}.map")
     scen = longest(ROOT / "data" / "movingai" / f"{name}.map.scen", count)
@@ -51,16 +69,29 @@ def run_map(name: str, count: int, configs: dict, extra: dict, repeat: int = 3) 
     t0 = time.perf_counter()
     plan(grid, scen[0].start, scen[0].goal, method="bja_star")   # compile + legality masks
     out["first_call_s"] = time.perf_counter() - t0
-    for label, (method, opts) in configs.items():
+    # round robin: for each scenario and repeat every configuration runs once in turn, so all of
+    # them see the same machine load; each keeps its fastest of `repeat` runs
+    rival = _pyastar(grid)
+    rival_best = [np.inf] * len(scen)
+    best = {label: [np.inf] * len(scen) for label in configs}
+    first: dict = {label: [None] * len(scen) for label in configs}
+    for i, sc in enumerate(scen):
+        for _ in range(repeat):
+            for label, (method, opts) in configs.items():
+                over = {} if len(opts) else extra.get(method, {})   # overrides: the default rows only
+                r = plan(grid, sc.start, sc.goal, method=method, **opts, **over)
+                best[label][i] = min(best[label][i], r.time_s)
+                first[label][i] = first[label][i] or r
+            if rival is not None:
+                rival_best[i] = min(rival_best[i], rival(sc))
+    for label in configs:
         times, nodes, ratio, turns, fails = [], [], [], [], 0
-        for sc in scen:
-            over = {} if len(opts) else extra.get(method, {})     # overrides: default configurations only
-            runs = [plan(grid, sc.start, sc.goal, method=method, **opts, **over) for _ in range(repeat)]
-            r = runs[0]
+        for i, sc in enumerate(scen):
+            r = first[label][i]
             if not r.success:
                 fails += 1
                 continue
-            times.append(min(x.time_s for x in runs))     # the least disturbed of `repeat` runs
+            times.append(best[label][i])
             nodes.append(r.expanded)
             ratio.append(r.length / sc.optimal_length)
             turns.append(r.turns)
@@ -68,21 +99,8 @@ def run_map(name: str, count: int, configs: dict, extra: dict, repeat: int = 3) 
                       "median_length_ratio": float(np.median(ratio)),
                       "max_length_ratio": float(np.max(ratio)),
                       "median_turns": float(np.median(turns)), "failures": fails}
-    try:
-        import pyastar2d
-    except ImportError:
-        return out
-    weights = np.where(grid.blocked, np.inf, 1.0).astype(np.float32)
-    times = []
-    for sc in scen:
-        best = np.inf
-        for _ in range(repeat):
-            t0 = time.perf_counter()
-            pyastar2d.astar_path(weights, (sc.start[1], sc.start[0]), (sc.goal[1], sc.goal[0]),
-                                 allow_diagonal=True)
-            best = min(best, time.perf_counter() - t0)
-        times.append(best)
-    out["pyastar2d"] = {"median_ms": 1e3 * float(np.median(times))}
+    if rival is not None:
+        out["pyastar2d"] = {"median_ms": 1e3 * float(np.median(rival_best))}
     return out
 
 
