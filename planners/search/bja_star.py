@@ -61,6 +61,7 @@ from planners.search.jump_points import JumpPointSelection, select_jump_points
 from planners.search.meeting_node import MeetingNode, find_meeting_node
 from planners.search.neighbourhoods import MOVES_8, MOVES_24, move_costs
 from planners.search.workspace import PAD, SearchSide, Workspace, workspace
+from planners.smoothing import _point_segment_distance
 
 # ----------------------------------------------------------------------------- options
 #: Penalty factor β of Eq. 5 (chosen by measurement, see README "BJA*").
@@ -167,22 +168,6 @@ def _norm(kind: int, dx: float, dy: float) -> float:
     if 2.0 * b <= a:
         return b * _SQRT5 + (a - 2.0 * b)                     # (2,1) and (1,0) moves
     return (a - b) * _SQRT5 + (2.0 * b - a) * _SQRT2          # (2,1) and (1,1) moves
-
-
-@njit(cache=True)
-def _segment_distance2(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
-    """Squared distance from (px, py) to the segment a–b (Eq. 4 when the foot falls inside the
-    segment); squared, so the penalty's band tests need no square root."""
-    ex = bx - ax
-    ey = by - ay
-    ll = ex * ex + ey * ey
-    t = 0.0
-    if ll > 0.0:
-        t = ((px - ax) * ex + (py - ay) * ey) / ll
-        t = min(1.0, max(0.0, t))
-    qx = ax + t * ex - px
-    qy = ay + t * ey - py
-    return qx * qx + qy * qy
 
 
 # ----------------------------------------------------------------------------- open lists
@@ -420,12 +405,13 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
                             hi = mid
                     hv *= ivw[j - 1]                               # the interval's adaptive weight
                     if beta > 0.0:
-                        d2 = _segment_distance2(x, y, iv[j - 1, 0], iv[j - 1, 1], iv[j, 0], iv[j, 1])
+                        # d_n, the distance to the interval's segment (Eq. 4)
+                        d = _point_segment_distance(x, y, iv[j - 1, 0], iv[j - 1, 1], iv[j, 0], iv[j, 1])
                         eps = iveps[j - 1]
-                        if d2 >= (eps + dspan) ** 2:
+                        if d - eps >= dspan:
                             hv += beta * cap_exp        # beyond d_cap the penalty is a constant
-                        elif d2 > eps * eps:
-                            hv += beta * (np.exp(np.sqrt(d2) - eps) - 1.0)   # penalty term C_i (Eq. 5)
+                        elif d > eps:
+                            hv += beta * (np.exp(d - eps) - 1.0)        # penalty term C_i (Eq. 5)
                 key = ng + hv - TIE_EPS * ng
                 if forward:
                     if fresh:
