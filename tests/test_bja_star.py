@@ -277,10 +277,22 @@ def test_meeting_node_guides_the_bidirectional_search():
     blocked = np.zeros((21, 41), bool)
     blocked[3:18, 18:23] = True                        # a block on the midpoint of S-G
     grid = GridMap.from_array(blocked)
-    r = bja_star(grid, (0, 10), (40, 10))
-    mx, my = r.info["meeting_node"]
-    assert not blocked[my, mx] and (mx, my) in {tuple(c) for c in r.info["intervals"]["heuristic_forward"]}
-    assert validate_path(blocked, r.path, (0, 10), (40, 10)) == (True, "ok")
+    for weight in (0.0, 0.5, 1.0):                     # λ: how strongly M guides each side
+        r = bja_star(grid, (0, 10), (40, 10), meeting_weight=weight)
+        mx, my = r.info["meeting_node"]
+        way_points = {tuple(c) for c in r.info["intervals"]["heuristic_forward"]}
+        assert not blocked[my, mx] and (mx, my) in way_points
+        assert validate_path(blocked, r.path, (0, 10), (40, 10)) == (True, "ok")
+        assert r.info["meeting_weight"] == weight
+
+
+def test_meeting_weight_changes_the_search(den):
+    grid, scen = den
+    free = [bja_star(grid, s.start, s.goal) for s in scen]
+    guided = [bja_star(grid, s.start, s.goal, meeting_weight=1.0) for s in scen]
+    for s, r in zip(scen, guided, strict=True):
+        assert r.success and validate_path(grid.blocked, r.path, s.start, s.goal) == (True, "ok")
+    assert [r.expanded for r in free] != [r.expanded for r in guided]
 
 
 # ----------------------------------------------------------------------------- switches
@@ -451,3 +463,20 @@ def test_fast_mode_options_stay_valid_and_change_the_search(den, options):
     for s, r in zip(scen, other, strict=True):
         assert r.success and validate_path(grid.blocked, r.path, s.start, s.goal) == (True, "ok")
     assert [r.expanded for r in base] != [r.expanded for r in other]
+
+
+def test_threads_sharing_a_grid_get_the_sequential_results():
+    """The per-grid buffers are held under the workspace's lock: concurrent queries on one grid
+    queue up and return exactly what they return one after another."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    blocked = random_grid(np.random.default_rng(11), 48, 48, 0.2)
+    grid = GridMap.from_array(blocked)
+    rng = np.random.default_rng(12)
+    pairs = [two_free_cells(rng, blocked) for _ in range(16)]
+    ref = [bja_star(grid, s, g) for s, g in pairs]
+    with ThreadPoolExecutor(4) as pool:
+        got = list(pool.map(lambda p: bja_star(grid, *p), pairs))
+    for r, o in zip(ref, got, strict=True):
+        assert r.success == o.success and r.expanded == o.expanded
+        assert np.array_equal(r.path, o.path)

@@ -11,13 +11,24 @@ Read top to bottom like the paper:
    piecewise intervals (S, J1, …, Jk, G); each interval's safety band widens with the obstacles
    (d1) the line crosses inside it.
 3. **Meeting node (§2.1.3)** M, the free cell nearest the midpoint of S→G
-   (:mod:`planners.search.meeting_node`). The forward search runs from S through M, the backward
-   search from G through M, alternating one expansion each. They meet when a node closed on one
-   side is reached by the other.
-4. **Piecewise evaluation function (§2.1.4).** ``F(n) = G(n) + H_i(n)`` (Eq. 1, 7) in the interval i
-   the node projects into, with ``H_i(n) = H(n) + C_i(n)`` (Eq. 6): ``H`` is the free-space cost to
-   the side's target by way of M, and the penalty term ``C_i`` grows exponentially with the
+   (:mod:`planners.search.meeting_node`). The forward search runs from S, the backward search
+   from G, alternating one expansion each; they meet when a node closed on one side is reached by
+   the other. M guides each side's H with the weight λ = ``meeting_weight``: H adds λ times the
+   detour by way of M (λ = 1: head for M first, the literal reading). Measured, that guidance
+   lengthens paths and costs nodes, so the default is λ = 0 (README "BJA*").
+4. **Piecewise evaluation function (§2.1.4).** ``F(n) = G(n) + w_i·H(n) + C_i(n)`` (Eq. 1, 6, 7) in
+   the interval i the node projects into: ``H`` is the free-space cost to the side's target,
+   ``w_i`` the interval's adaptive weight (``weight``; ``dense_weight`` where S→G crosses an
+   obstacle inside the interval), and the penalty term ``C_i`` grows exponentially with the
    distance ``d_n`` (Eq. 4) from the interval's segment beyond its safety band ε_i (Eq. 5).
+
+Speed: legality masks per grid (forward and backward, so both sides test one bit per move and no
+move leaves the padded map), both sides' ``g``/parent/stamp in one ``2n`` buffer per grid (a side
+switch is an index offset: swapping array variables per expansion cost numba a reference count
+each and doubled the time per node), the heuristic inline in the kernel with scalar way-points,
+indexed 4-ary open lists with decrease-key (a 24-neighbourhood node's cost improves often while it
+is open: lazy deletion popped ~1.7 stale entries per expansion; ~25 % of the time) and the
+generation stamps of ``workspace.py`` (nothing of size n is cleared per query).
 
 ``mode="fast"`` (the paper's behaviour, the default) stops at the first meeting. ``mode="exact"``
 orders both searches by admissible, consistent keys (no penalty, no way-points, no weight: the
@@ -44,12 +55,13 @@ from numba.cpython.unsafe.numbers import trailing_zeros
 from planners.geometry import supercover
 from planners.grid import GridMap
 from planners.result import PlanResult
-from planners.search._heap import heap4_new, heap4_pop, heap4_push
+from planners.search._heap import heap4_new
 from planners.search.astar import trace_path
 from planners.search.jump_points import JumpPointSelection, select_jump_points
 from planners.search.meeting_node import MeetingNode, find_meeting_node
 from planners.search.neighbourhoods import MOVES_8, MOVES_24, move_costs
 from planners.search.workspace import PAD, SearchSide, Workspace, workspace
+from planners.smoothing import _point_segment_distance
 
 # ----------------------------------------------------------------------------- options
 #: Penalty factor β of Eq. 5 (chosen by measurement, see README "BJA*").
@@ -99,6 +111,8 @@ def _move_cells(moves: np.ndarray) -> list[np.ndarray]:
 
 _MOVE_CELLS_24 = _move_cells(MOVES_24)
 _COSTS_24 = move_costs(MOVES_24)                  # Euclidean length of each move
+_MOVES_X = MOVES_24[:, 0].astype(np.float64)
+_MOVES_Y = MOVES_24[:, 1].astype(np.float64)
 #: bits of the "double" moves (±2, 0), (0, ±2), (±2, ±2): each is two inner moves of the same
 #: direction, and where it is legal (open area, both halves free) so are its two halves at the same
 #: total cost — it never shortens a path, it only skips a node, at the price of one more relaxation
@@ -156,19 +170,60 @@ def _norm(kind: int, dx: float, dy: float) -> float:
     return (a - b) * _SQRT5 + (2.0 * b - a) * _SQRT2          # (2,1) and (1,1) moves
 
 
+# ----------------------------------------------------------------------------- open lists
 @njit(cache=True, inline="always")
-def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
-    """Distance from (px, py) to the segment a–b (Eq. 4 when the foot falls inside the segment)."""
-    ex = bx - ax
-    ey = by - ay
-    ll = ex * ex + ey * ey
-    t = 0.0
-    if ll > 0.0:
-        t = ((px - ax) * ex + (py - ay) * ey) / ll
-        t = min(1.0, max(0.0, t))
-    qx = ax + t * ex - px
-    qy = ay + t * ey - py
-    return np.sqrt(qx * qx + qy * qy)
+def _sift_up(keys: np.ndarray, nodes: np.ndarray, pos: np.ndarray, base: int, i: int, key: float,
+             v: int) -> None:
+    """Move the hole at ``i`` up a 4-ary heap until ``key`` fits, then put ``(key, v)`` there,
+    keeping ``pos[base + node]`` = the node's slot."""
+    while i > 0:
+        parent = (i - 1) >> 2
+        pk = keys[parent]
+        if key < pk:
+            keys[i] = pk
+            w = nodes[parent]
+            nodes[i] = w
+            pos[base + w] = i
+            i = parent
+        else:
+            break
+    keys[i] = key
+    nodes[i] = v
+    pos[base + v] = i
+
+
+@njit(cache=True, inline="always")
+def _pop(keys: np.ndarray, nodes: np.ndarray, pos: np.ndarray, base: int, size: int) -> tuple:
+    """Pop the minimum of an indexed 4-ary heap: ``(node, new size)``."""
+    node = nodes[0]
+    size -= 1
+    lk = keys[size]
+    ln = nodes[size]
+    i = 0
+    while True:
+        first = 4 * i + 1
+        if first >= size:
+            break
+        best = first
+        bk = keys[first]
+        last = min(first + 4, size)
+        for j in range(first + 1, last):
+            if keys[j] < bk:
+                bk = keys[j]
+                best = j
+        if bk < lk:
+            keys[i] = bk
+            w = nodes[best]
+            nodes[i] = w
+            pos[base + w] = i
+            i = best
+        else:
+            break
+    if size > 0:
+        keys[i] = lk
+        nodes[i] = ln
+        pos[base + ln] = i
+    return node, size
 
 
 # ----------------------------------------------------------------------------- the search
@@ -178,11 +233,12 @@ TIE_EPS = 2.0**-30
 
 
 @njit(cache=True)
-def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndarray,
+def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarray, mvy: np.ndarray,
+            costs: np.ndarray,
             s: int, goal: int, bidirectional: bool, exact: bool, kind: int,
             ways: np.ndarray, iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray, ivw: np.ndarray,
             guide: float, beta: float, dspan: float, alternation: int,
-            g: np.ndarray, par: np.ndarray, st: np.ndarray, gen: int,
+            g: np.ndarray, par: np.ndarray, st: np.ndarray, pos: np.ndarray, gen: int,
             kf: np.ndarray, nf: np.ndarray, kb: np.ndarray, nb: np.ndarray):
     """Forward (from S) and, if ``bidirectional``, backward (from G) best-first search on the padded
     flat grid of a :class:`~planners.search.workspace.Workspace` (``n`` cells, row stride ``wp``;
@@ -193,9 +249,10 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndar
     ``masks[u]`` bit k: the move k from u is legal; ``masks[n + u]`` bit k: the move k *into* u
     (from ``u - offs[k]``) is legal, so the backward side relaxes predecessors with one bit test
     too and no move ever leaves the map. ``g``, ``par`` (side-local parent, -1 at the root) and
-    ``st`` follow the workspace's generation stamps (``st == gen`` open, ``gen + 1`` closed); each
-    heap holds ``moves × n + 1`` entries (never overflows). Returns ``(cost, expanded,
-    generated, meet_u, meet_v)``: the joining link runs from ``meet_u`` (forward tree) to
+    ``st`` follow the workspace's generation stamps (``st == gen`` open, ``gen + 1`` closed); the
+    open lists are indexed 4-ary heaps (``pos[me + v]`` = v's slot while it is open, decrease-key
+    on a cheaper G, so each holds every open node once and ``n + 1`` entries suffice). Returns
+    ``(cost, expanded, generated, meet_u, meet_v)``: the joining link runs from ``meet_u`` (forward tree) to
     ``meet_v`` (backward tree); ``meet_u < 0`` when no path exists.
     """
     sx = float(s % wp)
@@ -213,14 +270,16 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndar
     g[s] = 0.0
     par[s] = -1
     st[s] = opened
-    size_f = heap4_push(kf, nf, 0, 0.0, s)
+    _sift_up(kf, nf, pos, 0, 0, 0.0, s)
+    size_f = 1
     size_b = 0
     generated = 1
     if bidirectional:
         g[n + goal] = 0.0
         par[n + goal] = -1
         st[n + goal] = opened
-        size_b = heap4_push(kb, nb, 0, 0.0, goal)
+        _sift_up(kb, nb, pos, n, 0, 0.0, goal)
+        size_b = 1
         generated += 1
     expanded = 0
     best = np.inf          # μ: cost of the best S–G connection seen so far
@@ -240,7 +299,7 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndar
             if size_f == 0:
                 break
             top_f = kf[0]
-            u, size_f = heap4_pop(kf, nf, size_f)
+            u, size_f = _pop(kf, nf, pos, 0, size_f)
             me = 0                         # offset of this side's entries, ot: the other side's
             ot = n
             sign = 1
@@ -249,14 +308,12 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndar
             if size_b == 0:
                 break
             top_b = kb[0]
-            u, size_b = heap4_pop(kb, nb, size_b)
+            u, size_b = _pop(kb, nb, pos, n, size_b)
             me = n
             ot = 0
             sign = -1
             w = 1
-        if st[me + u] == closed:
-            continue                       # stale entry (lazy deletion)
-        st[me + u] = closed
+        st[me + u] = closed                # (no stale entries: decrease-key keeps one per node)
         if bidirectional:
             side = 1 - side
         if balanced and best <= top_f + top_b:
@@ -279,6 +336,8 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndar
         tx, ty, mx, my = ways[w, 0], ways[w, 1], ways[w, 2], ways[w, 3]
         pm, rm, rx, ry = ways[w, 4], ways[w, 5], ways[w, 6], ways[w, 7]
         gu = g[me + u]
+        ux = float(u % wp)
+        uy = float(u // wp)
         met = False
         bits = masks[me + u]
         while bits:
@@ -286,7 +345,7 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndar
             bits &= bits - np.uint32(1)
             v = u + sign * offs[k]
             ng = gu + costs[k]
-            sv = st[ot + v]
+            sv = st[ot + v] if bidirectional else 0
             if bidirectional and sv >= opened:
                 if not exact and sv == closed:
                     # fast mode: the first meeting; keep the best link of this expansion
@@ -314,6 +373,7 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndar
             if sm == closed:
                 continue
             if sm != opened or ng < g[me + v]:
+                fresh = sm != opened           # not on this side's open list yet (else: decrease-key)
                 g[me + v] = ng
                 par[me + v] = u
                 st[me + v] = opened
@@ -322,8 +382,8 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndar
                     meet_u = v
                     meet_v = v
                 # the piecewise evaluation F = G + H_i (Eq. 1, 6, 7)
-                x = float(v % wp)
-                y = float(v // wp)
+                x = ux + sign * mvx[k]
+                y = uy + sign * mvy[k]
                 if balanced:
                     # exact mode: the average potential (h(n, target) - h(n, root)) / 2 of each
                     # side; the two sides' keys sum to a lower bound on any S-G path between them
@@ -331,16 +391,22 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndar
                 else:
                     t = ((x - sx) * lx + (y - sy) * ly) * inv_l2      # foot of n on S→G (Eq. 4)
                     hv = _norm(kind, x - tx, y - ty)
-                    if (t if forward else 1.0 - t) < pm:
+                    if guide > 0.0 and (t if forward else 1.0 - t) < pm:
                         # guided by M: the detour by way of M, h(n, M) + h(M, T) - h(n, T) >= 0,
                         # added with the weight λ (1: head for M first; 0: straight for T)
                         hv += guide * (_norm(kind, x - mx, y - my) + rm - hv)
-                    j = 1
-                    while j < nseg and ivt[j] <= t:
-                        j += 1                                     # the interval i of n
+                    j = 1                      # the interval i of n: first j with ivt[j] > t
+                    hi = nseg
+                    while j < hi:              # (binary search: a maze line has many intervals)
+                        mid = (j + hi) >> 1
+                        if ivt[mid] <= t:
+                            j = mid + 1
+                        else:
+                            hi = mid
                     hv *= ivw[j - 1]                               # the interval's adaptive weight
                     if beta > 0.0:
-                        d = _segment_distance(x, y, iv[j - 1, 0], iv[j - 1, 1], iv[j, 0], iv[j, 1])
+                        # d_n, the distance to the interval's segment (Eq. 4)
+                        d = _point_segment_distance(x, y, iv[j - 1, 0], iv[j - 1, 1], iv[j, 0], iv[j, 1])
                         eps = iveps[j - 1]
                         if d - eps >= dspan:
                             hv += beta * cap_exp        # beyond d_cap the penalty is a constant
@@ -348,9 +414,13 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, costs: np.ndar
                             hv += beta * (np.exp(d - eps) - 1.0)        # penalty term C_i (Eq. 5)
                 key = ng + hv - TIE_EPS * ng
                 if forward:
-                    size_f = heap4_push(kf, nf, size_f, key, v)
+                    if fresh:
+                        size_f += 1
+                    _sift_up(kf, nf, pos, 0, size_f - 1 if fresh else pos[v], key, v)
                 else:
-                    size_b = heap4_push(kb, nb, size_b, key, v)
+                    if fresh:
+                        size_b += 1
+                    _sift_up(kb, nb, pos, n, size_b - 1 if fresh else pos[n + v], key, v)
                 generated += 1
         if met:
             break
@@ -373,14 +443,15 @@ class _GridState:
     """What BJA* keeps per grid (cached weakly on the :class:`GridMap`; queries on a grid hold its
     workspace's lock): the legality masks on the padded flat grid per neighbourhood, and the
     search buffers of both sides (one :class:`SearchSide` of ``2n`` entries, forward then backward,
-    plus the backward open list)."""
+    and the two open lists)."""
 
     def __init__(self, grid: GridMap, ws: Workspace) -> None:
         self.grid = weakref.ref(grid)
         self.ws = ws
         self.offs = (MOVES_24[:, 1] * ws.wp + MOVES_24[:, 0]).astype(np.int64)   # flat move offsets
         self.buffers = SearchSide(2 * ws.n)
-        self.back_heap = heap4_new(16)
+        self.pos = np.empty(2 * ws.n, np.int32)           # each open node's slot in its open list
+        self.open_lists = (heap4_new(16), heap4_new(16))
         self._masks: dict[tuple[int, bool], np.ndarray] = {}
 
     def masks(self, neighbourhood: int, double_moves: bool) -> np.ndarray:
@@ -403,12 +474,14 @@ class _GridState:
             self._masks[key] = np.concatenate([fwd.ravel(), bwd.ravel()])
         return self._masks[key]
 
-    def heaps(self, moves: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Forward and backward open lists, each with room for ``moves × n + 1`` entries."""
-        kf, nf = self.buffers.heap(moves)
-        if self.back_heap[0].shape[0] < moves * self.ws.n + 1:
-            self.back_heap = heap4_new(moves * self.ws.n + 1)
-        return kf, nf, *self.back_heap
+    def heaps(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Forward and backward open lists, ``n + 1`` entries each: indexed heaps with decrease-key
+        hold every open node once, so they never overflow."""
+        need = self.ws.n + 1
+        if self.open_lists[0][0].shape[0] < need:
+            self.open_lists = (heap4_new(need), heap4_new(need))
+        (kf, nf), (kb, nb) = self.open_lists
+        return kf, nf, kb, nb
 
 
 _STATES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -550,11 +623,16 @@ def bja_star(grid: GridMap | np.ndarray, start: tuple[int, int], goal: tuple[int
     * ``beta``, ``epsilon``, ``d_cap`` — penalty term ``C_i = β·(exp(min(d_n − ε_i, d_cap − ε)) − 1)``
       for ``d_n > ε_i`` (Eq. 5), ``ε_i`` = ``epsilon`` widened by half the thickest obstacle run in
       interval i; ``beta=0`` switches it off;
-    * ``weight=1`` — factor on H in the fast mode (not in the paper; > 1 is greedier);
+    * ``weight=1.1`` — the adaptive weight w_i on H in the fast mode (the paper's "adaptive
+      weights", never defined; 1 = none, > 1 greedier); ``dense_weight=None`` — w_i in the
+      intervals where S→G crosses an obstacle (None: ``weight`` everywhere);
+    * ``meeting_weight=0`` — λ, how strongly M guides each side (1 = head for M first);
     * ``jump_threshold=3`` — cells a free stretch of S→G must span to get a jump point;
     * ``meeting_step=10`` — the step m of the meeting-node search (Fig. 4);
     * ``alternation="strict"`` — one expansion per side in turn, or ``"cardinality"`` (the side
-      with the smaller open list expands).
+      with the smaller open list expands);
+    * ``double_moves=True`` — ``False`` drops the moves (±2, 0), (0, ±2), (±2, ±2), which two inner
+      moves replace at the same cost (same optimum, cheaper expansions, more of them).
 
     ``result.info`` holds ``jump_points`` (k×2), ``meeting_node``, ``intervals`` (``points`` S, J1…G
     and their bands ``epsilon``; ``heuristic_forward``/``_backward`` the way-points of each side's
@@ -614,6 +692,7 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
         "meeting_node": meeting.cell if meeting else None, "jump_selection": selection,
         "meeting": meeting, "heuristic": hname, "beta": beta, "epsilon": float(opt["epsilon"]),
         "d_cap": float(opt["d_cap"]), "neighbourhood": nbh, "bidirectional": bidirectional,
+        "weight": weight, "meeting_weight": 0.0 if exact else float(opt["meeting_weight"]),
     }
     if s == g:
         info.update(cost=0.0, intervals={"forward": np.array([s], np.int64)}, meet=(s, s))
@@ -640,12 +719,13 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     with ws.lock:
         buf = state.buffers
         gen = buf.next_gen()
-        kf, nf, kb, nb = state.heaps(nbh)
+        kf, nf, kb, nb = state.heaps()
         cost, expanded, generated, meet_u, meet_v = _search(
-            masks, ws.n, ws.wp, state.offs, _COSTS_24, ws.index(s), ws.index(g), bidirectional,
-            exact, kind, ways, iv, ivt, iveps, ivw, float(opt["meeting_weight"]), beta,
+            masks, ws.n, ws.wp, state.offs, _MOVES_X, _MOVES_Y, _COSTS_24, ws.index(s), ws.index(g),
+            bidirectional, exact, kind, ways, iv, ivt, iveps, ivw, float(opt["meeting_weight"]), beta,
             float(opt["d_cap"]) - float(opt["epsilon"]),
-            ALTERNATIONS.index(opt["alternation"]), buf.g, buf.parent, buf.stamp, gen, kf, nf, kb, nb)
+            ALTERNATIONS.index(opt["alternation"]), buf.g, buf.parent, buf.stamp, state.pos, gen,
+            kf, nf, kb, nb)
         path = _join(ws, buf.parent, meet_u, meet_v, bidirectional) if meet_u >= 0 else None
     dt = time.perf_counter() - t0
     if path is None:
@@ -654,4 +734,9 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     wp = ws.wp
     info.update(cost=float(cost), meet=((meet_u % wp - PAD, meet_u // wp - PAD), (meet_v % wp - PAD,
                                                                                    meet_v // wp - PAD)))
-    return PlanResult(True, path, int(expanded), int(generated), dt, "ok", name, info)
+    result = PlanResult(True, path, int(expanded), int(generated), dt, "ok", name, info)
+    if not exact:
+        # a fast-mode link may have been recorded before one of its ends found a cheaper parent:
+        # the path is then cheaper than the link's recorded cost; report the path's own
+        info["cost"] = float(result.length)
+    return result
