@@ -52,7 +52,7 @@ import numpy as np
 from numba import njit
 from numba.cpython.unsafe.numbers import trailing_zeros
 
-from planners.geometry import supercover
+from planners.geometry import point_segment_distance, supercover
 from planners.grid import GridMap
 from planners.result import PlanResult
 from planners.search._heap import heap4_new
@@ -61,7 +61,6 @@ from planners.search.jump_points import JumpPointSelection, select_jump_points
 from planners.search.meeting_node import MeetingNode, find_meeting_node
 from planners.search.neighbourhoods import MOVES_8, MOVES_24, move_costs
 from planners.search.workspace import PAD, SearchSide, Workspace, workspace
-from planners.smoothing import _point_segment_distance
 
 # ----------------------------------------------------------------------------- options
 #: Penalty factor β of Eq. 5 (chosen by measurement, see README "BJA*").
@@ -406,7 +405,7 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
                     hv *= ivw[j - 1]                               # the interval's adaptive weight
                     if beta > 0.0:
                         # d_n, the distance to the interval's segment (Eq. 4)
-                        d = _point_segment_distance(x, y, iv[j - 1, 0], iv[j - 1, 1], iv[j, 0], iv[j, 1])
+                        d = point_segment_distance(x, y, iv[j - 1, 0], iv[j - 1, 1], iv[j, 0], iv[j, 1])
                         eps = iveps[j - 1]
                         if d - eps >= dspan:
                             hv += beta * cap_exp        # beyond d_cap the penalty is a constant
