@@ -180,13 +180,13 @@ class Demonstrations:
         )
 
     def split(self, held_out: float, seed: int = 0) -> tuple[Demonstrations, Demonstrations]:
-        """(train, validation) split by whole episodes; ``held_out`` is the validation fraction."""
+        """(train, validation) split by whole episodes; ``held_out`` is the validation fraction
+        (rounded up, but always leaving one training episode)."""
         if not 0.0 <= held_out < 1.0:
             raise ValueError(f"held_out must be in [0, 1), got {held_out}")
         order = np.random.default_rng(seed).permutation(self.n_episodes)
-        n_val = int(np.ceil(held_out * self.n_episodes)) if held_out > 0 else 0
-        if n_val >= self.n_episodes:
-            raise ValueError(f"held_out={held_out} leaves no training episode out of {self.n_episodes}")
+        # at least one episode stays for training (a single episode gives an empty validation set)
+        n_val = min(int(np.ceil(held_out * self.n_episodes)), self.n_episodes - 1) if held_out > 0 else 0
         return self.subset(np.sort(order[n_val:])), self.subset(np.sort(order[:n_val]))
 
     def save(self, path: str | os.PathLike) -> Path:
@@ -384,6 +384,8 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
         raise ValueError(f"demonstrations have actions of shape {demos.actions.shape[1:]}, "
                          f"but the env's action space is {model.action_space}")
     train_demos, val_demos = demos.split(held_out, seed) if held_out > 0 else (demos, None)
+    if val_demos is not None and val_demos.n_episodes == 0:
+        val_demos = None
     policy = model.policy
     policy.set_training_mode(True)
     dev = policy.device

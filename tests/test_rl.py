@@ -260,3 +260,20 @@ def test_expert_demonstrations_clone_and_compare_beside_the_expert(tmp_path, cro
                          n_episodes=1, seed=50)
     assert set(comparison.reports) == {"expert", "bc"}
     assert "bc" in comparison.table() and "expert" in comparison.table()
+
+
+def test_cli_train_from_dagger_behaviour_cloning(tmp_path, capsys):
+    pytest.importorskip("agents.expert")
+    import json
+
+    from agents.cli import main
+
+    args = ["train", "--algo", "ppo", "--env", "bjadwa/Crossing-v0", "--timesteps", "256", "--n-envs", "1",
+            "--init", "bc", "--demos", "2", "--dagger-rounds", "1", "--bc-epochs", "2", "--vf-warmup", "128",
+            "--eval-freq", "0", "--checkpoint-freq", "0", "--no-progress", "--log-dir", str(tmp_path),
+            "--hyperparams", json.dumps(TINY_PPO)]
+    assert main(args) == 0
+    for name in ("demos.npz", "bc_model.zip", "final_model.zip", "progress.csv"):
+        assert (tmp_path / name).is_file(), name
+    assert Demonstrations.load(tmp_path / "demos.npz").n_episodes == 2
+    assert "behaviour cloning" in capsys.readouterr().out

@@ -48,6 +48,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--demos", type=int, default=100, help="expert episodes for --init bc (default 100)")
     parser.add_argument("--demos-file", default=None,
                         help="with --init bc: reuse these demonstrations (.npz) instead of collecting")
+    parser.add_argument("--dagger-rounds", type=int, default=0,
+                        help="with --init bc: DAgger rounds within the --demos budget (default 0: plain BC)")
     parser.add_argument("--bc-epochs", type=int, default=50, help="behaviour-cloning epochs (default 50)")
     parser.add_argument("--vf-warmup", type=int, default=None,
                         help="PPO: steps with the actor frozen first (default 20000 with --init, else 0)")
@@ -66,7 +68,14 @@ def run(args: argparse.Namespace) -> int:
     hyperparams = _json_arg(args.hyperparams, "hyperparams")
     log_dir = Path(args.log_dir or f"runs/{args.algo}-{args.env.split('/')[-1]}")
     init = args.init
-    if init == "bc":
+    if init == "bc" and args.dagger_rounds:
+        from agents.imitation import dagger
+
+        init, demos = dagger(args.env, args.demos, rounds=args.dagger_rounds, seed=args.seed + 100_000,
+                             config=config, epochs=args.bc_epochs, hyperparams=hyperparams, verbose=1)
+        saved = demos.save(args.demos_file or log_dir / "demos.npz")
+        print(f"DAgger: {demos.n_episodes} expert-labelled episodes ({demos.n_steps} steps) -> {saved}")
+    elif init == "bc":
         from agents.imitation import Demonstrations, behaviour_clone, collect_demonstrations
 
         if args.demos_file and Path(args.demos_file).is_file():
@@ -79,6 +88,7 @@ def run(args: argparse.Namespace) -> int:
                   f"success {demos.success_rate:.0%}) -> {saved}")
         init = behaviour_clone(demos, algo=args.algo, epochs=args.bc_epochs, seed=args.seed,
                                hyperparams=hyperparams)
+    if init is not None and not isinstance(init, str):
         hist = init.bc_history
         log_dir.mkdir(parents=True, exist_ok=True)
         init.save(log_dir / "bc_model.zip")
