@@ -12,6 +12,8 @@ _LAZY_EXPORTS: dict[str, str] = {
     "ClassicPolicy": "agents.expert",
     "evaluate": "agents.evaluation",
     "compare": "agents.evaluation",
+    "EvaluationReport": "agents.evaluation",
+    "Comparison": "agents.evaluation",
     "train": "agents.training",
     "load_policy": "agents.training",
     "plot_learning_curves": "agents.training",

@@ -69,11 +69,18 @@ def available_variants() -> list[tuple[str, str, dict[str, Any]]]:
     return out
 
 
-def map_suite() -> list[tuple[str, Path, Path]]:
-    """``(family, map path, scenario path)`` for every scenario file of ``data/movingai``."""
+def map_suite(names: list[str] | None = None) -> list[tuple[str, Path, Path]]:
+    """``(family, map path, scenario path)`` for every scenario file of ``data/movingai`` (only
+    those whose ``family/map`` contains one of ``names``, if given)."""
     out = []
     for scen in sorted(MOVINGAI.glob("*/*.scen")):
-        out.append((scen.parent.name, map_for_scenario(scen), scen))
+        map_path = map_for_scenario(scen)
+        key = f"{scen.parent.name}/{map_path.stem}"
+        if names and not any(n in key for n in names):
+            continue
+        out.append((scen.parent.name, map_path, scen))
+    if names and not out:
+        raise ValueError(f"--maps {names}: no map of {MOVINGAI} matches")
     return out
 
 
@@ -262,11 +269,12 @@ def warm_up(variants: list) -> None:
         pass
 
 
-def run(per_map: int, optimality_per_map: int | None, repeat: int) -> dict[str, Any]:
+def run(per_map: int, optimality_per_map: int | None, repeat: int,
+        names: list[str] | None = None) -> dict[str, Any]:
     variants = available_variants()
     warm_up(variants)
     maps = []
-    for family, map_path, scen_path in map_suite():
+    for family, map_path, scen_path in map_suite(names):
         grid = GridMap.from_movingai(map_path)
         scenarios = load_scenarios(scen_path)
         chosen = longest(scenarios, per_map)
@@ -305,19 +313,38 @@ def _row(entry: dict, method: str, options: dict | None = None) -> dict | None:
     return None
 
 
-def goals(maps: list[dict]) -> dict[str, Any]:
-    """The issue's speed goal: our exact A* within 1.5x pyastar2d's median time on the large maps."""
-    speed = {}
+#: families on which issue 2 asks BJA* for at most half of A*'s time and expansions
+HALVING_FAMILIES = ("street", "dao", "room")
+
+
+def goals(maps: list[dict]) -> list[dict[str, Any]]:
+    """Issue 2's measured goals, one entry per (goal, map): ``value``, ``target`` and ``met``."""
+    out: list[dict[str, Any]] = []
+
+    def add(goal: str, e: dict, value: float | None, target: float) -> None:
+        if value is not None:
+            out.append({"goal": goal, "map": e["map"], "value": value, "target": target,
+                        "met": bool(value <= target)})
+
     for e in maps:
-        if max(e["width"], e["height"]) < LARGE:
+        a, py, bja = _row(e, "astar", {}), _row(e, "pyastar2d"), _row(e, "bja_star", {})
+        large = max(e["width"], e["height"]) >= LARGE
+        if large and a and py:
+            add("A* time ÷ pyastar2d time", e, a["median_time_ms"] / py["median_time_ms"], 1.5)
+        if bja is None:
             continue
-        ours, theirs = _row(e, "astar", {}), _row(e, "pyastar2d")
-        if ours and theirs:
-            ratio = ours["median_time_ms"] / theirs["median_time_ms"]
-            speed[e["map"]] = {"astar_ms": ours["median_time_ms"], "pyastar2d_ms": theirs["median_time_ms"],
-                               "ratio": ratio, "within_1_5x": ratio <= 1.5}
-    worst = max((e["optimality"]["astar"]["max_abs_error"] for e in maps), default=None)
-    return {"astar_vs_pyastar2d": speed, "astar_max_abs_error_all_maps": worst}
+        if large and py:
+            add("BJA* time ÷ pyastar2d time", e, bja["median_time_ms"] / py["median_time_ms"], 1.0)
+        if e["family"] in HALVING_FAMILIES and a:
+            add("BJA* time ÷ A* time", e, bja["median_time_ms"] / a["median_time_ms"], 0.5)
+            add("BJA* expanded ÷ A* expanded", e, bja["median_expanded"] / a["median_expanded"], 0.5)
+        add("BJA* length ÷ optimal (median)", e, bja["median_length_ratio"], 1.0)
+        for sm in e["smoothing"]:
+            if sm["method"] == "bja_star":
+                add("smoothed BJA* length ÷ Theta* (median)", e, sm["median_length_vs_theta"], 1.02)
+    for e in maps:
+        add("A* max |length − optimal|, all scenarios", e, e["optimality"]["astar"]["max_abs_error"], 1e-3)
+    return out
 
 
 # ------------------------------------------------------------------------------------ output
@@ -333,6 +360,18 @@ def markdown(report: dict[str, Any], large_only: bool = False) -> str:
     lines.append(f"Measured {m['date_utc']} UTC, {m['cpu_count']} cores ({m['machine']}), "
                  f"numba {m['numba']}, pyastar2d {m['pyastar2d']}; "
                  f"{m['longest_per_map']} longest scenarios per map, min of {m['repeat']} runs per query.")
+    lines.append("")
+    lines.append("**Goals of issue 2** (measured in this run):")
+    lines.append("")
+    lines.append("| goal | map | value | target | met |")
+    lines.append("|---|---|---:|---:|---|")
+    shown = {e["map"] for e in report["maps"]
+             if max(e["width"], e["height"]) >= LARGE or e["family"] in HALVING_FAMILIES}
+    for gl in report["goals"]:
+        if large_only and (gl["goal"].startswith("A* max") or gl["map"] not in shown):
+            continue
+        lines.append(f"| {gl['goal']} | {gl['map']} | {gl['value']:.3g} | ≤ {gl['target']:g} | "
+                     f"{'yes' if gl['met'] else '**no**'} |")
     lines.append("")
     lines.append("**Exact A* vs pyastar2d** (median ms per query, every planner timed in turn per "
                  "query; pyastar2d cuts corners and prices diagonals at 1, an easier problem):")
@@ -388,6 +427,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="development run: 10 longest scenarios per map, 50 for the optimality check")
     ap.add_argument("--per-map", type=int, default=None, help="longest scenarios per map (default 50)")
     ap.add_argument("--repeat", type=int, default=None, help="runs per query, minimum kept (default 3)")
+    ap.add_argument("--maps", nargs="+", metavar="NAME",
+                    help="only maps whose family/name contains one of these (e.g. street maze512)")
     ap.add_argument("--output", type=Path, default=RESULTS, help=f"JSON output (default {RESULTS})")
     ap.add_argument("--render", type=Path, metavar="JSON",
                     help="print the tables of an earlier run's JSON instead of running")
@@ -401,7 +442,7 @@ def main(argv: list[str] | None = None) -> int:
     repeat = args.repeat or (1 if args.quick else 3)
     if per_map < 1 or repeat < 1:
         raise ValueError("--per-map and --repeat must be >= 1")
-    report = run(per_map, 50 if args.quick else None, repeat)
+    report = run(per_map, 50 if args.quick else None, repeat, args.maps)
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps(report, indent=1))
     print(markdown(report, args.large_only))

@@ -91,13 +91,16 @@ def oracle_cases():
 
 
 # ----------------------------------------------------------------------------- exact = oracle
-@pytest.mark.parametrize("bidirectional", [True, False])
-@pytest.mark.parametrize("jump_points", [True, False])
-def test_exact_mode_equals_independent_dijkstra_oracle(oracle_cases, bidirectional, jump_points):
+@pytest.mark.parametrize("bidirectional, jump_points, double_moves",
+                         [(True, True, False), (True, False, False), (False, True, False),
+                          (False, False, False), (True, True, True), (False, True, True)])
+def test_exact_mode_equals_independent_dijkstra_oracle(oracle_cases, bidirectional, jump_points,
+                                                       double_moves):
+    """The oracle has all 24 moves: dropping the double moves must not change a cost."""
     reachable = 0
     for blocked, s, g, nbh, dist in oracle_cases:
         r = bja_star(GridMap.from_array(blocked), s, g, mode="exact", neighbourhood=nbh,
-                     bidirectional=bidirectional, jump_points=jump_points)
+                     bidirectional=bidirectional, jump_points=jump_points, double_moves=double_moves)
         if np.isinf(dist):
             assert not r.success and "not reachable" in r.reason
             continue
@@ -366,11 +369,31 @@ def test_start_equals_goal_and_plan_entry_point():
     ({"mode": "exact", "weight": 2.0}, "weight"),
     ({"bidirectional": "yes"}, "bidirectional"),
     ({"alternation": "random"}, "alternation"),
+    ({"meeting_weight": 1.5}, "meeting_weight"),
+    ({"meeting_weight": "strong"}, "meeting_weight"),
+    ({"double_moves": 1}, "double_moves"),
+    ({"weight": True}, "weight"),
 ])
 def test_bad_options_raise_value_error(options, match):
     grid = GridMap.from_array(np.zeros((6, 6), bool))
     with pytest.raises(ValueError, match=match):
         bja_star(grid, (0, 0), (5, 5), **options)
+
+
+def test_remembered_options_still_reject_a_bool_for_a_number():
+    grid = GridMap.from_array(np.zeros((8, 8), bool))
+    assert bja_star(grid, (0, 0), (7, 7), weight=1).success       # remembered as valid ...
+    with pytest.raises(ValueError, match="weight"):
+        bja_star(grid, (0, 0), (7, 7), weight=True)              # ... True == 1 must not hit it
+
+
+def test_double_moves_switch_changes_the_path_not_its_cost():
+    grid = GridMap.from_array(np.zeros((30, 30), bool))
+    with_double = bja_star(grid, (2, 15), (27, 15), mode="exact", double_moves=True)
+    without = bja_star(grid, (2, 15), (27, 15), mode="exact", double_moves=False)
+    assert with_double.length == pytest.approx(without.length, abs=1e-9) == 25.0
+    assert (np.abs(np.diff(with_double.path, axis=0)) == [2, 0]).all(axis=1).any()
+    assert not any((abs(dx), abs(dy)) in {(2, 0), (0, 2), (2, 2)} for dx, dy in np.diff(without.path, axis=0))
 
 
 def test_ablations_refuse_to_undo_their_configuration():
@@ -387,3 +410,44 @@ def test_blocked_or_outside_cells_are_named():
         bja_star(grid, (0, 0), (2, 0))
     with pytest.raises(ValueError, match=r"start \(x=9, y=0\) is outside"):
         bja_star(grid, (9, 0), (0, 0))
+
+
+# ----------------------------------------------------------------------------- robustness
+def test_unreachable_meeting_node_still_meets_where_s_and_g_connect():
+    blocked = np.zeros((21, 41), bool)
+    blocked[6:15, 16:25] = True
+    blocked[10, 20] = False                             # a free cell walled in at the midpoint
+    grid = GridMap.from_array(blocked)
+    for fn in (bja_star, bja_star_2):
+        r = fn(grid, (0, 10), (40, 10))
+        assert r.info["meeting_node"] == (20, 10)       # M is the enclosed cell ...
+        assert r.success                                 # ... and the frontiers meet elsewhere
+        assert validate_path(blocked, r.path, (0, 10), (40, 10)) == (True, "ok")
+        assert (20, 10) not in {tuple(c) for c in r.path.tolist()}
+
+
+def test_buffers_shared_with_other_planners_give_identical_results():
+    """BJA* runs on the grid's shared workspace (the buffers A* and BA* use too): queries of other
+    planners in between must not change a single node of its searches."""
+    blocked = random_grid(np.random.default_rng(5), 40, 40, 0.2)
+    grid = GridMap.from_array(blocked)
+    rng = np.random.default_rng(6)
+    pairs = [two_free_cells(rng, blocked) for _ in range(6)]
+    ref = [(bja_star(grid, s, g, mode=m), m) for s, g in pairs for m in ("fast", "exact")]
+    for (r, m), (s, g) in zip(ref, [p for p in pairs for _ in range(2)], strict=True):
+        plan(grid, g, s, method="astar")
+        plan(grid, g, s, method="bidirectional_astar")
+        again = bja_star(grid, s, g, mode=m)
+        assert again.success == r.success and again.expanded == r.expanded
+        assert np.array_equal(again.path, r.path)
+
+
+@pytest.mark.parametrize("options", [{"weight": 2.0}, {"alternation": "cardinality"},
+                                     {"heuristic": "manhattan"}, {"heuristic": "euclidean"}])
+def test_fast_mode_options_stay_valid_and_change_the_search(den, options):
+    grid, scen = den
+    base = [bja_star(grid, s.start, s.goal) for s in scen]
+    other = [bja_star(grid, s.start, s.goal, **options) for s in scen]
+    for s, r in zip(scen, other, strict=True):
+        assert r.success and validate_path(grid.blocked, r.path, s.start, s.goal) == (True, "ok")
+    assert [r.expanded for r in base] != [r.expanded for r in other]

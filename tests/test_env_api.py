@@ -199,7 +199,7 @@ def test_classic_control_docstrings(cls):
 @pytest.mark.parametrize("env_id, config", [
     ("bjadwa/Mixed-v0", {"observation": {"lidar_beams": 0, "path_points": 0}}),
     ("bjadwa/Mixed-v0", {"observation": {"type": "dict", "movers": 0}, "movers": 0}),
-    ("bjadwa/Mixed-v0", {"vehicle": {"min_speed": -0.5}, "smooth_path": False, "map": "map5"}),
+    ("bjadwa/Mixed-v0", {"vehicle": {"min_speed": -0.5}, "smooth_path": "none", "map": "map5"}),
     ("bjadwa/Oncoming-v0", {"resolution": 0.25, "parked_obstacles": 4, "road_length": 40.0}),
     ("bjadwa/Oncoming-v0", {"parked_obstacles": 0, "max_oncoming": 8, "traffic": {"yield_to_ego": True}}),
     ("bjadwa/Crossing-v0", {"size": 12.0, "lane_width": 1.0, "dt": 0.05}),
@@ -216,3 +216,86 @@ def test_edge_configs_run_inside_their_spaces(env_id, config):
         if te or tr:
             obs, _ = env.reset()
             assert space.contains(obs)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_reset_seed_reproduces_whatever_came_before(env_id):
+    """A fresh env and one that already ran episodes (its pymunk world reused) agree bit for bit."""
+    actions = np.random.default_rng(9).uniform(-1, 1, (150, 2)).astype(np.float32)
+
+    def run(env):
+        obs, _ = env.reset(seed=21)
+        out = [obs]
+        for a in actions:
+            obs, r, te, tr, _ = env.step(a)
+            out += [obs, np.array([r])]
+            if te or tr:
+                break
+        return np.concatenate(out)
+
+    fresh = gym.make(env_id)
+    used = gym.make(env_id)
+    used.reset(seed=3)
+    for a in actions[::-1]:
+        _, _, te, tr, _ = used.step(a)
+        if te or tr:
+            used.reset()
+    assert np.array_equal(run(fresh), run(used))
+
+
+def test_unreachable_goals_raise_a_clear_error(tmp_path):
+    # a wall splits the map: no random start/goal pair >= 7 m apart is connected
+    walled = tmp_path / "walled.map"
+    walled.write_text("type octile\nheight 5\nwidth 12\nmap\n" + ".....@......\n" * 5)
+    env = gym.make("bjadwa/GridMap-v0", config={"map": str(walled), "min_goal_distance": 7.0, "movers": 0})
+    with pytest.raises(ValueError, match="no reachable goal"):
+        env.reset(seed=0)
+
+
+def test_gridmap_takes_any_grid():
+    from planners.grid import GridMap
+
+    blocked = np.zeros((16, 24), dtype=bool)
+    blocked[4:12, 10:13] = True
+    env = gym.make("bjadwa/GridMap-v0", grid=blocked, config={"resolution": 0.5, "movers": 3})
+    _, info = env.reset(seed=0)
+    u = env.unwrapped
+    assert u.grid.shape == (16, 24) and u.grid.resolution == 0.5 and info["n_movers"] == 3
+    art = GridMap.from_ascii("........\n..##....\n..##....\n........\n........", resolution=1.0)
+    gym.make("bjadwa/GridMap-v0", grid=art, config={"movers": 0, "min_goal_distance": 3.0}).reset(seed=1)
+    with pytest.raises(ValueError, match="'endpoints'"):
+        gym.make("bjadwa/GridMap-v0", grid=blocked, config={"endpoints": "builtin"})
+
+
+@pytest.mark.parametrize("cls", [OncomingEnv, CrossingEnv, MixedEnv, GridMapEnv])
+def test_default_config_round_trips(cls):
+    cfg = cls.default_config()
+    cfg["observation"]["lidar_beams"] = 12
+    env = cls(config=cfg)
+    assert env.config.observation.lidar_beams == 12
+    assert env.observation_space.shape == (6 + 2 * 5 + 12,)
+    assert cls(config=cls.default_config()).config == cls.config_class()
+
+
+def test_discrete_action_type():
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make("bjadwa/Crossing-v0", config={"action": {"type": "discrete", "speeds": 3, "steers": 5}})
+    u = env.unwrapped
+    assert env.action_space == gym.spaces.Discrete(15)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(u)
+        sb3_check_env(u)
+    assert u.action_to_command(0) == pytest.approx((0.0, -u.vehicle.max_steer))
+    assert u.action_to_command(14) == pytest.approx((u.vehicle.max_speed, u.vehicle.max_steer))
+    assert u.action_to_command(7) == pytest.approx((0.5 * u.vehicle.max_speed, 0.0))
+    assert u.command_to_action(0.52, 0.01) == 7
+    for bad in (15, -1, 2.5, np.array([1, 2])):
+        with pytest.raises(ValueError, match="action"):
+            u.action_to_command(bad)
+    env.reset(seed=0)
+    for k in range(50):
+        obs, *_ = env.step(k % 15)
+        assert env.observation_space.contains(obs)

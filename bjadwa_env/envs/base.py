@@ -9,13 +9,14 @@ with), the movers' driver model, lidar, reward, termination and rendering.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 
-from bjadwa_env.action import ContinuousAction
+from bjadwa_env.action import action_type
 from bjadwa_env.config import EnvConfig, from_dict
 from bjadwa_env.core.geometry import ego_clearance, lidar_scan
 from bjadwa_env.core.physics import World
@@ -69,7 +70,7 @@ class BjadwaEnv(gym.Env):
         # frames are one control period apart (RecordVideo and human mode play them in real time)
         self.metadata = {**type(self).metadata, "render_fps": max(1, round(1.0 / self.dt))}
         self._limits = self.vehicle.as_array()
-        self.action_type = ContinuousAction(cfg.vehicle)
+        self.action_type = action_type(cfg.action, cfg.vehicle)
         self.action_space = self.action_type.space
         self.observation_type = observation_type(cfg.observation, cfg.vehicle, self._map_diagonal())
         self.observation_space = self.observation_type.space
@@ -80,6 +81,12 @@ class BjadwaEnv(gym.Env):
         self._debug_rollouts: np.ndarray | None = None
         self._state = np.zeros(5)
         self._path_cache: dict[tuple, tuple[GridMap, np.ndarray | None]] = {}
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        """The scenario's defaults as a nested dict (highway-env style); edit and pass it as
+        ``config=``."""
+        return dataclasses.asdict(cls.config_class())
 
     # ------------------------------------------------------------------ scenario hooks
     def _map_diagonal(self) -> float:
@@ -145,8 +152,9 @@ class BjadwaEnv(gym.Env):
             if path is not None and len(path) >= 2:
                 break
         else:
-            raise RuntimeError(f"{type(self).__name__}: no layout with a reachable goal in "
-                               f"{MAX_LAYOUT_ATTEMPTS} attempts; check the map and config")
+            raise ValueError(f"{type(self).__name__}: no reachable goal in {MAX_LAYOUT_ATTEMPTS} generated "
+                             f"layouts (last: start {layout.start}, goal {layout.goal} on map "
+                             f"{layout.grid.name!r}); check the map and the config")
         self._layout = layout
         self.traffic = layout.traffic
         self._spawn_gap = layout.spawn_gap
@@ -171,6 +179,7 @@ class BjadwaEnv(gym.Env):
         self._tan = heading
         self._t = 0
         self._debug_rollouts = None
+        self._trail = [(self._state[0], self._state[1])] if self.render_mode is not None else []
         self._scan()
         c_static, c_moving = self._clearances()
         self._min_clearance = min(c_static, c_moving)
@@ -184,7 +193,7 @@ class BjadwaEnv(gym.Env):
         v_cmd, d_cmd = self.action_type.to_command(action)
         state = self._state
         v0, d0 = state[3], state[4]
-        self.traffic.update(state, self.vehicle.radius, self.dt)
+        self.traffic.update(state, self._half, self.dt)
         if self.traffic.spawned.any():
             self._draw_spawns(self.traffic.spawned)
         substeps = self.config.physics_substeps
@@ -197,6 +206,8 @@ class BjadwaEnv(gym.Env):
             step_state(state, v_cmd, d_cmd, self._limits, self.dt, state)
             hit_static, hit_moving = self._world.advance(before, state, self.traffic, self.dt, substeps)
         self._t += 1
+        if self.render_mode is not None:
+            self._trail.append((state[0], state[1]))
         s, lat, tan = project(self._path, self._cum, state[0], state[1], self._s, PROJECTION_WINDOW)
         self._s, self._lat, self._tan = s, lat, tan
         gained = max(0.0, s - self._s_max)
