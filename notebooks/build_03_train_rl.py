@@ -63,7 +63,7 @@ map and the movers) and records what the agent would have seen and what the expe
 `behaviour_clone` fits the SB3 policy network to it in plain torch, holding out whole episodes to
 measure generalisation."""),
     ("code", """demos = collect_demonstrations(ENV_ID, n_episodes=N_DEMOS, seed=0)
-print(f"{demos.n_episodes} episodes, {len(demos.observations)} steps, expert success {demos.success_rate:.0%}")
+print(f"{demos.n_episodes} episodes, {demos.n_steps} steps, expert success {demos.success_rate:.0%}")
 bc = behaviour_clone(demos, algo="ppo", epochs=BC_EPOCHS, seed=0, held_out=0.2)
 bc.save(RUNS / "bc_model.zip")
 h = bc.bc_history
@@ -76,8 +76,8 @@ plt.show()"""),
 
 `init=bc` copies the cloned weights; `vf_warmup_steps` first trains the critic with the actor frozen so
 that the first policy-gradient updates do not wreck the cloned behaviour."""),
-    ("code", """ppo_bc = train("ppo", ENV_ID, total_timesteps=FINETUNE_STEPS, n_envs=2, seed=0, log_dir=RUNS / "ppo_bc",
-               init=bc, vf_warmup_steps=FINETUNE_STEPS // 4,
+    ("code", """ppo_bc = train("ppo", ENV_ID, total_timesteps=FINETUNE_STEPS, n_envs=2, seed=0,
+               log_dir=RUNS / "ppo_bc", init=bc, vf_warmup_steps=FINETUNE_STEPS // 4,
                hyperparams={"learning_rate": 1e-4, "clip_range": 0.1},
                eval_freq=EVAL_FREQ, n_eval_episodes=N_EVAL, progress_bar=False, verbose=0)
 fig = plot_learning_curves({"PPO": RUNS / "ppo", "PPO from BC": RUNS / "ppo_bc"},
