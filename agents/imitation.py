@@ -478,18 +478,25 @@ def _pretrain_value(model, demos: Demonstrations, epochs: int, batch_size: int, 
 
 def dagger(env_id: str, n_episodes: int, rounds: int = 2, seed: int = 0, config: dict[str, Any] | None = None,
            expert=None, algo: str = "ppo", epochs: int = 50, initial_fraction: float = 0.5,
-           verbose: int = 0, **bc_kwargs: Any):
+           keep: str = "last", verbose: int = 0, **bc_kwargs: Any):
     """Behaviour cloning with DAgger (Ross et al. 2011): a budget of ``n_episodes`` expert-labelled
     episodes, the first ``initial_fraction`` of them driven by the expert, the rest split over
     ``rounds`` rounds driven by the current clone (every visited state labelled by the expert);
     the clone is retrained on the aggregate after each round.
 
+    ``keep="last"`` returns the clone trained on all the data; ``keep="best"`` returns the iterate
+    whose own DAgger episodes reached the goal most often (later wins ties) — the usual DAgger
+    choice, since a clone's closed-loop success varies a lot between iterates — and skips training
+    a final, unmeasured clone.
+
     Returns ``(model, demonstrations)``; ``model.bc_history["rounds"]`` lists the steps and the
-    clone's success rate (on its own driven episodes) per round. ``bc_kwargs`` go to
-    :func:`behaviour_clone`.
+    driving clone's success rate (on its own driven episodes) per round, and ``"selected"`` which
+    iterate was returned. ``bc_kwargs`` go to :func:`behaviour_clone`.
     """
     if rounds < 0:
         raise ValueError(f"rounds must be >= 0, got {rounds}")
+    if keep not in ("last", "best"):
+        raise ValueError(f"keep must be 'last' or 'best', got {keep!r}")
     n_first = max(1, int(round(initial_fraction * n_episodes))) if rounds else int(n_episodes)
     per_round = [(n_episodes - n_first) // rounds + (1 if r < (n_episodes - n_first) % rounds else 0)
                  for r in range(rounds)] if rounds else []
@@ -498,17 +505,24 @@ def dagger(env_id: str, n_episodes: int, rounds: int = 2, seed: int = 0, config:
     log = [{"round": 0, "episodes": n_first, "steps": parts[0].n_steps,
             "driver_success": parts[0].success_rate}]
     next_seed = seed + n_first
-    for r, n in enumerate(per_round, start=1):
-        if n == 0:
-            continue
+    measured: list[tuple[float, int, Any]] = []  # (own-episode success, iterate, model)
+    active = [n for n in per_round if n > 0]
+    for r, n in enumerate(active, start=1):
         part = collect_demonstrations(env_id, n, seed=next_seed, config=config, policy=expert, driver=model)
         next_seed += n
         parts.append(part)
+        measured.append((part.success_rate, r - 1, model))
         log.append({"round": r, "episodes": n, "steps": part.n_steps, "driver_success": part.success_rate})
         if verbose:
             print(f"DAgger round {r}: clone succeeded in {part.success_rate:.0%} of {n} episodes", flush=True)
+        if keep == "best" and r == len(active):
+            break  # the final aggregate clone would go unmeasured
         model = behaviour_clone(Demonstrations.concatenate(parts), algo=algo, epochs=epochs, seed=seed,
                                 **bc_kwargs)
     demos = Demonstrations.concatenate(parts)
+    selected = len(active)
+    if keep == "best" and measured:
+        _, selected, model = max(measured, key=lambda m: (m[0], m[1]))
     model.bc_history["rounds"] = log
+    model.bc_history["selected"] = selected
     return model, demos

@@ -96,7 +96,7 @@ def stage_bc(args) -> None:
         t0 = time.perf_counter()
         model, demos = dagger(env_id, args.demos, rounds=args.dagger_rounds, seed=DEMO_SEED,
                               config=args.config,
-                              epochs=args.bc_epochs, hyperparams=BC_HYPERPARAMS, verbose=1)
+                              epochs=args.bc_epochs, hyperparams=BC_HYPERPARAMS, keep=args.keep, verbose=1)
         bc_s = time.perf_counter() - t0
         demos.save(work / "demos.npz")
         model.save(work / "bc_model.zip")
@@ -111,7 +111,8 @@ def stage_bc(args) -> None:
         ratio = bc["success_rate"] / expert["success_rate"] if expert["success_rate"] > 0 else float("nan")
         results = record(args.out, "bc", name, {
             "env_id": env_id, "config": args.config, "demo_episodes": demos.n_episodes,
-            "demo_steps": demos.n_steps, "dagger_rounds": hist.get("rounds"), "bc_epochs": args.bc_epochs,
+            "demo_steps": demos.n_steps, "dagger_rounds": hist.get("rounds"), "dagger_keep": args.keep,
+            "dagger_selected_iterate": hist.get("selected"), "bc_epochs": args.bc_epochs,
             "bc_hyperparams": BC_HYPERPARAMS,
             "bc_train_loss": hist["train_loss"], "bc_val_loss": hist["val_loss"],
             "bc_val_action_mse": hist["val_action_mse"], "bc_best_epoch": hist["best_epoch"],
@@ -335,6 +336,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="expert-labelled episodes for BC, DAgger rounds included (goal: <= 200)")
     parser.add_argument("--dagger-rounds", type=int, default=3,
                         help="DAgger rounds (0: plain BC from expert-driven episodes only)")
+    parser.add_argument("--keep", choices=("last", "best"), default="last",
+                        help="DAgger: return the last clone or the best-measured iterate")
     parser.add_argument("--obs", choices=tuple(OBSERVATIONS), default="flat",
                         help="observation type (config observation.type) for every stage")
     parser.add_argument("--bc-epochs", type=int, default=60)
