@@ -277,3 +277,16 @@ def test_cli_train_from_dagger_behaviour_cloning(tmp_path, capsys):
         assert (tmp_path / name).is_file(), name
     assert Demonstrations.load(tmp_path / "demos.npz").n_episodes == 2
     assert "behaviour cloning" in capsys.readouterr().out
+
+
+def test_dagger_keeps_the_budget_and_can_return_the_best_iterate():
+    from agents.imitation import dagger
+
+    arch = {"policy_kwargs": {"net_arch": {"pi": [16], "vf": [16]}}}
+    model, demos = dagger("Pendulum-v1", n_episodes=5, rounds=2, seed=0, expert=PendulumController(),
+                          epochs=2, keep="best", hyperparams=arch)
+    assert demos.n_episodes == 5 and list(demos.seeds) == [0, 1, 2, 3, 4]
+    assert [r["episodes"] for r in model.bc_history["rounds"]] == [2, 2, 1]  # expert-driven, then 2 rounds
+    assert model.bc_history["selected"] == 1  # no is_success in Pendulum: the later iterate wins the tie
+    with pytest.raises(ValueError, match="keep"):
+        dagger("Pendulum-v1", n_episodes=2, rounds=1, expert=PendulumController(), keep="first")
