@@ -291,8 +291,10 @@ def stage_report(args) -> None:
     results = load_results(args.out)
     lines = ["| scenario | obs | expert-labelled episodes (DAgger rounds) | expert success | BC success | "
              "BC / expert | goal ≥ 0.9 | collect + clone |", "|---|---|---|---|---|---|---|---|"]
-    extra = load_results(args.out.with_name("rl_bc_plain.json")).get("bc", {})
-    for label, bc_all in (("", results.get("bc", {})), (" (plain BC)", extra)):
+    best = load_results(args.out.with_name("rl_bc_best.json")).get("bc", {})
+    plain = load_results(args.out.with_name("rl_bc_plain.json")).get("bc", {})
+    for label, bc_all in (("", results.get("bc", {})), (" (best DAgger iterate)", best),
+                          (" (plain BC, earlier run)", plain)):
         for name, row in bc_all.items():
             obs = (row.get("config") or {}).get("observation", {}).get("type", "flat")
             rounds = len(row.get("dagger_rounds") or [1]) - 1
