@@ -15,7 +15,13 @@
 4. **Global correction.** The reference path is replanned from the car's position when the car
    strays more than ``replan_deviation`` m from it, and — with the blocking movers marked as
    obstacles — when the car has been stopped with nothing admissible (or a stop command) for
-   ``blocked_timeout`` s (a parked or slow mover sitting on the path).
+   ``blocked_timeout`` s (a parked or slow mover sitting on the path) — or waiting at a stop line
+   held by movers that stand still (a mover yielding to the car would otherwise wait for it, and
+   it for the mover).
+5. **Recovery.** A car that has stood for ``recovery_timeout`` s with no stop line ahead (wedged
+   at a corner it cannot round: every forward rollout touches an obstacle) backs up — when its
+   ``min_speed`` allows reversing — along the admissible reverse rollout of the dynamic window that
+   turns it most towards the look-ahead point, for ``recovery_distance`` m, then replans.
 
 The planner knows nothing of Gymnasium: :mod:`planners.simulation` runs it on a grid with moving
 discs, and :class:`agents.expert.ExpertPolicy` wraps it for the env.
@@ -57,6 +63,9 @@ class FusionConfig:
     While a stop line stands, the path is replanned at most every ``conflict_replan_interval`` s
     with the movers' predicted sweeps (``sweep_horizon`` s) marked as obstacles; a path around
     them replaces the reference, otherwise the car waits.
+
+    Recovery (only for a car with ``min_speed < 0``): after standing ``recovery_timeout`` s with no
+    stop line, back up ``recovery_distance`` m (see the module docstring); 0 turns it off.
     """
 
     global_method: str = "bja_star"
@@ -76,6 +85,8 @@ class FusionConfig:
     conflict_replan_interval: float = 1.0
     relax_clearance: float = 1.0
     sweep_horizon: float = 8.0
+    recovery_timeout: float = 3.0
+    recovery_distance: float = 0.6
 
     def __post_init__(self) -> None:
         if self.global_method not in METHODS:
@@ -270,6 +281,10 @@ class BJADWAPlanner:
         self.stop_line: float | None = None
         self._since_conflict_plan = np.inf
         self.last_sharp_turn = 0.0
+        self.stall_time = 0.0
+        #: metres still to back up in a recovery manoeuvre (0 = driving normally)
+        self.reversing = 0.0
+        self.recoveries = 0
 
     @classmethod
     def classic(cls, grid: GridMap, vehicle: VehicleParams | None = None, dt: float = 0.1,
@@ -353,6 +368,9 @@ class BJADWAPlanner:
         self.global_plan_ms = 0.0
         self.stop_line = None
         self._since_conflict_plan = np.inf
+        self.stall_time = 0.0
+        self.reversing = 0.0
+        self.recoveries = 0
         if reference_path is None:
             reference_path = self.plan_reference(state[:2], self.goal)
             if reference_path is None:   # nothing connects: head straight for the goal
@@ -564,8 +582,50 @@ class BJADWAPlanner:
                                   None if stop is None else stop - s_local)
         self.stop_line = stop
         stopped = abs(state[3]) < 0.05 and result.command[0] < 0.05
-        waiting = stop is not None and not result.braking
+        waiting = stop is not None and not result.braking and not self._movers_standing(state, movers)
         held = (result.braking or stopped) and not waiting
         self.blocked_time = self.blocked_time + self.dt if held else 0.0
-        return FusionStep(result.command, result, target, self.progress, deviation, replanned,
+        command = result.command
+        self.stall_time = self.stall_time + self.dt if stopped and stop is None else 0.0
+        if self.reversing <= 0.0 and (cfg.recovery_distance > 0 and self.vehicle.min_speed < 0
+                                      and self.stall_time >= cfg.recovery_timeout):
+            self.reversing = cfg.recovery_distance
+            self.recoveries += 1
+            self.stall_time = 0.0
+        if self.reversing > 0.0:
+            back = self._reverse_command(state, result, target)
+            if back is None:
+                self.reversing = 0.0
+            else:
+                command = back
+                self.reversing -= abs(float(state[3])) * self.dt + 1e-3
+                if self.reversing <= 0.0:       # backed up: plan afresh from here
+                    self.reversing = 0.0
+                    new = self.plan_reference(state[:2], self.goal)
+                    if new is not None:
+                        self.set_reference(new)
+                        self.replans += 1
+                        replanned = "recovery"
+        return FusionStep(command, result, target, self.progress, deviation, replanned,
                           plan_ms=(time.perf_counter() - t0) * 1e3)
+
+    def _movers_standing(self, state: np.ndarray, movers: MovingObstacles | None) -> bool:
+        """Every mover within ``blocker_range`` of the car stands still (and there is one)."""
+        pos, vel, rad = mover_discs(movers)
+        if len(pos) == 0:
+            return False
+        near = np.hypot(*(pos - state[:2]).T) - rad <= self.config.blocker_range
+        return bool(near.any()) and bool(np.all(np.hypot(*vel[near].T) < 0.05))
+
+    def _reverse_command(self, state: np.ndarray, result: DWAResult,
+                         target: np.ndarray) -> tuple[float, float] | None:
+        """The admissible reverse command of the dynamic window whose rollout ends heading most
+        towards ``target``; ``None`` when no reverse rollout is admissible."""
+        back = np.flatnonzero(result.admissible & (result.commands[:, 0] < -1e-6))
+        if len(back) == 0:
+            return None
+        end = result.trajectories[back, -1]
+        want = np.arctan2(target[1] - end[:, 1], target[0] - end[:, 0])
+        err = np.abs((want - end[:, 2] + np.pi) % (2 * np.pi) - np.pi)
+        k = back[int(np.argmin(err - 1e-3 * np.abs(result.commands[back, 0])))]
+        return float(result.commands[k, 0]), float(result.commands[k, 1])
