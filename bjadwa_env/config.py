@@ -309,8 +309,15 @@ class GridMapConfig(EnvConfig):
 @dataclass(frozen=True)
 class MixedConfig(GridMapConfig):
     """Mixed (paper Fig. 18): built-in Map 4 (20x20) with static blocks and 10 movers of random heading
-    and speed, start and goal at the map's S and G marks."""
+    and speed, start and goal at the map's S and G marks; the movers yield to the ego and the ego can
+    reverse (see :class:`bjadwa_env.envs.mixed.MixedEnv`)."""
 
     map: str = _f("map4", "built-in map name ('map4', 'map5', ...) or a path to a Moving AI .map file")
     endpoints: str = _f("builtin", "'random' start/goal, or 'builtin' (the map's S and G marks)",
                         choices=("random", "builtin"))
+    vehicle: VehicleConfig = _sub(lambda: VehicleConfig(min_speed=-0.3),
+                                  "the ego car; here with a reverse gear (min_speed -0.3 m/s) to back out of "
+                                  "Map 4's tight corners")
+    traffic: TrafficConfig = _sub(lambda: TrafficConfig(yield_to_ego=True),
+                                  "the movers' driver model; here the movers yield to the ego (they avoid "
+                                  "collisions themselves, like pedestrians or robots)")

@@ -21,7 +21,8 @@
 5. **Recovery.** A car that has stood for ``recovery_timeout`` s with no stop line ahead (wedged
    at a corner it cannot round: every forward rollout touches an obstacle) backs up — when its
    ``min_speed`` allows reversing — along the admissible reverse rollout of the dynamic window that
-   turns it most towards the look-ahead point, for ``recovery_distance`` m, then replans.
+   turns it most towards the look-ahead point (or, already inside a safety margin, the one keeping
+   the largest gap), for ``recovery_distance`` m, then replans.
 
 The planner knows nothing of Gymnasium: :mod:`planners.simulation` runs it on a grid with moving
 discs, and :class:`agents.expert.ExpertPolicy` wraps it for the env.
@@ -620,10 +621,19 @@ class BJADWAPlanner:
     def _reverse_command(self, state: np.ndarray, result: DWAResult,
                          target: np.ndarray) -> tuple[float, float] | None:
         """The admissible reverse command of the dynamic window whose rollout ends heading most
-        towards ``target``; ``None`` when no reverse rollout is admissible."""
-        back = np.flatnonzero(result.admissible & (result.commands[:, 0] < -1e-6))
+        towards ``target``; when none is admissible, the reverse command whose rollout keeps the
+        largest gap if that gap is positive or no smaller than the standing car's; else ``None``."""
+        reverse = result.commands[:, 0] < -1e-6
+        back = np.flatnonzero(result.admissible & reverse)
         if len(back) == 0:
-            return None
+            # already inside a safety margin (every rollout "violates" it from the first instant):
+            # back out along the reverse rollout keeping the largest gap, if it touches nothing or
+            # (the car's discs already overlap a mover that stands by it) never comes closer than now
+            gaps = np.where(reverse, result.clearance, -np.inf)
+            k = int(np.argmax(gaps))
+            if not (reverse[k] and (gaps[k] > 0.0 or gaps[k] >= result.clearance[-1] - 1e-9)):
+                return None
+            return float(result.commands[k, 0]), float(result.commands[k, 1])
         end = result.trajectories[back, -1]
         want = np.arctan2(target[1] - end[:, 1], target[0] - end[:, 0])
         err = np.abs((want - end[:, 2] + np.pi) % (2 * np.pi) - np.pi)

@@ -16,10 +16,19 @@ class MixedEnv(GridMapEnv):
     car (0.7 m x 0.4 m, wheelbase 0.5 m, at most 1 m/s) follows an A* reference path; the paper's
     car cruises at about 0.5 m/s, so an episode takes about a minute of simulated time.
 
+    Two defaults differ from the other grid-map scenes, because without them the scene is unfair to
+    any policy: the movers reverse at the ends of their patrol lines without warning, so a mover
+    turning back would run into a car standing in its way. Here (1) the movers **yield to the ego**
+    (``traffic.yield_to_ego``: a mover brakes, IDM-style, for the car when it is ahead in its path —
+    pedestrians and robots avoid collisions themselves, like the paper's random movers), and (2)
+    the car has a **reverse gear** (``vehicle.min_speed = -0.3`` m/s), to back out of Map 4's
+    one-cell corners it cannot round in one go. ``config={"traffic": {"yield_to_ego": False},
+    "vehicle": {"min_speed": 0.0}}`` restores the stricter scene.
+
     ## Action Space
 
     ``Box(-1, 1, (2,), float32)``: commanded speed and steering angle, mapped linearly onto
-    ``[min_speed, max_speed]`` and ``[-max_steer, max_steer]`` (``env.unwrapped.action_to_command``);
+    ``[min_speed, max_speed]`` (``[-0.3, 1]`` m/s here) and ``[-max_steer, max_steer]`` (``env.unwrapped.action_to_command``);
     the acceleration and steering-rate limits apply. Out-of-range values are clipped; NaN/inf raise
     ``ValueError``.
 
@@ -56,7 +65,8 @@ class MixedEnv(GridMapEnv):
 
     ## Version History
 
-    * v0: initial version.
+    * v0: initial version (movers yield to the ego and the car can reverse since the expert's
+      evaluation showed the non-yielding movers hitting a standing car).
     """
 
     config_class = MixedConfig
