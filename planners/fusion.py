@@ -87,6 +87,7 @@ class FusionConfig:
     relax_clearance: float = 1.0
     sweep_horizon: float = 8.0
     recovery_timeout: float = 3.0
+    avoid_narrow: bool = True
     recovery_distance: float = 0.6
 
     def __post_init__(self) -> None:
@@ -96,7 +97,7 @@ class FusionConfig:
                 f"choose one of {sorted(METHODS)}")
         for f in fields(self):
             val = getattr(self, f.name)
-            if f.name in ("global_method", "smoothing", "conflict_check") or val is None:
+            if f.name in ("global_method", "smoothing", "conflict_check", "avoid_narrow") or val is None:
                 continue
             if not (np.isfinite(val) and val >= 0):
                 raise ValueError(f"FusionConfig.{f.name} must be finite and >= 0, got {val}")
@@ -234,6 +235,24 @@ def _conflict_zone(pts: np.ndarray, pos: np.ndarray, vel: np.ndarray, reach: np.
     return -1
 
 
+def narrow_cells(blocked: np.ndarray) -> np.ndarray:
+    """Free cells of one-cell passages: blocked (or the map edge) on both sides, left and right or
+    above and below."""
+    pad = np.pad(np.asarray(blocked, dtype=bool), 1, constant_values=True)
+    lr = pad[1:-1, :-2] & pad[1:-1, 2:]
+    ud = pad[:-2, 1:-1] & pad[2:, 1:-1]
+    return ~blocked & (lr | ud)
+
+
+def _with_free(grid: GridMap, source: np.ndarray, cells: tuple[tuple[int, int], ...]) -> GridMap:
+    """``grid`` with the in-bounds ``(x, y)`` cells freed where ``source`` has them free."""
+    mask = grid.blocked.copy()
+    for x, y in cells:
+        if 0 <= x < grid.width and 0 <= y < grid.height and not source[y, x]:
+            mask[y, x] = False
+    return GridMap(mask, grid.resolution, grid.name)
+
+
 def resample_polyline(points: np.ndarray, spacing: float) -> np.ndarray:
     """Insert points so that consecutive points of the polyline are at most ``spacing`` apart."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
@@ -271,6 +290,12 @@ class BJADWAPlanner:
         inflation = self.config.plan_inflation
         self._inflation = 0.5 * self.vehicle.width if inflation is None else float(inflation)
         self._plan_grid = GridMap(grid.inflated(self._inflation), grid.resolution, grid.name + "+infl")
+        self._wide_grid: GridMap | None = None
+        if self.config.avoid_narrow:
+            narrow = narrow_cells(self._plan_grid.blocked)
+            if narrow.any():
+                self._wide_grid = GridMap(self._plan_grid.blocked | narrow, grid.resolution,
+                                          grid.name + "+wide")
         self.reference_path = np.empty((0, 2))
         self.goal = np.zeros(2)
         self._s = np.empty(0)
@@ -309,14 +334,26 @@ class BJADWAPlanner:
         goal = tuple(int(c) for c in self.grid.world_to_cell(goal_xy))
         method = self.config.global_method
         path = None
-        for base in (self._plan_grid, self.grid):
+        bases = [self._plan_grid, self.grid]
+        if self._wide_grid is not None:
+            bases.insert(0, self._wide_grid)
+        for base in bases:
             g = base if extra_blocked is None else base.with_blocked(extra_blocked)
+            if base is self._wide_grid:       # the car's own cell and the goal's stay open
+                g = _with_free(g, self._plan_grid.blocked, (start, goal))
             if not (g.is_free(start) and g.is_free(goal)):
                 continue
             result = plan(g, start, goal, method=method)
-            if result.success:
-                path, self.last_sharp_turn = self._post_process(base, result.path)
-                break
+            if not result.success:
+                continue
+            if base is self._wide_grid:
+                # the way round the one-cell passages only if it is at most 1.5x (+2 cells) as long
+                ref = self._plan_grid if extra_blocked is None else self._plan_grid.with_blocked(extra_blocked)
+                if ref.is_free(start) and ref.is_free(goal):
+                    if result.length > 1.5 * plan(ref, start, goal, method="astar").length + 2.0:
+                        continue
+            path, self.last_sharp_turn = self._post_process(base, result.path)
+            break
         relax_grid = self.grid if extra_blocked is None else self.grid.with_blocked(extra_blocked)
         self.global_plan_ms += (time.perf_counter() - t0) * 1e3
         if path is None:
@@ -635,7 +672,13 @@ class BJADWAPlanner:
                 return None
             return float(result.commands[k, 0]), float(result.commands[k, 1])
         end = result.trajectories[back, -1]
-        want = np.arctan2(target[1] - end[:, 1], target[0] - end[:, 0])
-        err = np.abs((want - end[:, 2] + np.pi) % (2 * np.pi) - np.pi)
-        k = back[int(np.argmin(err - 1e-3 * np.abs(result.commands[back, 0])))]
+        # back onto the reference path, lined up with it: distance to its nearest point plus the
+        # heading error against its tangent there (m + 0.3 m/rad)
+        path = self.reference_path
+        d = np.hypot(end[:, None, 0] - path[None, :, 0], end[:, None, 1] - path[None, :, 1])
+        j = np.minimum(np.argmin(d, axis=1), len(path) - 2)
+        tangent = np.arctan2(path[j + 1, 1] - path[j, 1], path[j + 1, 0] - path[j, 0])
+        err = np.abs((tangent - end[:, 2] + np.pi) % (2 * np.pi) - np.pi)
+        cost = d[np.arange(len(back)), j] + 0.3 * err - 1e-3 * np.abs(result.commands[back, 0])
+        k = back[int(np.argmin(cost))]
         return float(result.commands[k, 0]), float(result.commands[k, 1])
