@@ -97,3 +97,27 @@ def test_new_episode_is_detected_without_episode_start():
     policy.predict(obs)
     assert not np.array_equal(first, policy._planners[0].reference_path)
     env.close()
+
+
+def test_mixed_movers_yield_and_the_car_can_reverse():
+    """Mixed's scenario defaults (see MixedEnv's docstring): movers yield to the ego, the car has a
+    reverse gear; the other scenes keep non-yielding traffic and no reverse."""
+    mixed = gym.make("bjadwa/Mixed-v0").unwrapped.config
+    assert mixed.traffic.yield_to_ego and mixed.vehicle.min_speed < 0
+    crossing = gym.make("bjadwa/Crossing-v0").unwrapped.config
+    assert not crossing.traffic.yield_to_ego and crossing.vehicle.min_speed == 0
+
+
+@pytest.mark.parametrize("recovery_distance", [0.6, 0.0])
+def test_expert_backs_out_of_the_goal_corner_of_map4(recovery_distance):
+    """Mixed seed 3: the car cuts the last right-angle turn to G and stands nose to the block's
+    corner; the recovery (reverse, replan) gets it to G, without it the episode times out."""
+    env = gym.make("bjadwa/Mixed-v0")
+    policy = ExpertPolicy(env, fusion={"recovery_distance": recovery_distance})
+    row, _ = run_episode(env, policy, 3)
+    planner = policy._planners[0]
+    assert row["collision"] == "none"
+    if recovery_distance > 0:
+        assert row["success"] and planner.recoveries >= 1
+    else:
+        assert row["timeout"] and planner.recoveries == 0

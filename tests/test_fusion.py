@@ -7,7 +7,7 @@ import pytest
 
 from planners import BJADWAPlanner, FusionConfig, GridMap, VehicleParams
 from planners.dwa import static_distance
-from planners.fusion import relax_path, resample_polyline
+from planners.fusion import narrow_cells, relax_path, resample_polyline
 from planners.simulation import MovingDiscs, simulate
 
 VEH = VehicleParams()
@@ -169,3 +169,46 @@ def test_simulation_is_deterministic():
 def test_bad_start_is_an_error():
     with pytest.raises(ValueError, match="start"):
         simulate(block_grid(), [2.5, 2.5, 0.0], [19.5, 19.5])
+
+
+def test_narrow_cells_marks_only_one_cell_passages():
+    """A free cell is narrow when blocked cells or the map edge close it in on two opposite sides."""
+    g = GridMap.from_ascii("......\n.##.#.\n......\n.####.", 1.0)
+    n = narrow_cells(g.blocked)
+    assert n[1, 3]                          # between two blocks, left and right
+    assert n[1, 0] and n[1, 5]              # between a block and the map edge
+    assert n[0, 1] and n[3, 0]              # the edge above / left, a block below / right
+    assert not n[0, 0] and not n[2, 3] and not n[0, 3]     # open on a side of each pair
+    assert not n[g.blocked].any()
+
+
+def test_global_path_avoids_one_cell_passages_when_the_way_round_is_short():
+    text = "............\n............\n....####....\n....####....\n............\n....####....\n" \
+           "....####....\n....####...."
+    g = GridMap.from_ascii(text, 1.0)
+    narrow = narrow_cells(g.blocked)
+    counts = {}
+    for avoid in (True, False):
+        p = BJADWAPlanner(g, VEH, config=FusionConfig(avoid_narrow=avoid))
+        cells = g.world_to_cell(p.plan_reference(np.array([1.5, 3.5]), np.array([10.5, 3.5])))
+        counts[avoid] = int(narrow[cells[:, 1], cells[:, 0]].sum())
+    assert counts[True] == 0 < counts[False]
+
+
+@pytest.mark.parametrize("min_speed", [-0.3, 0.0])
+def test_reverse_recovery_backs_out_of_a_wall(min_speed):
+    """Nose up to a wall with the goal beside it, too close to turn: a car with a reverse gear backs
+    out (the DWA's reverse samples, the recovery if it stalls) and reaches the goal; without one it
+    stands (and hits nothing)."""
+    b = np.zeros((20, 20), bool)
+    b[:, 18:] = True
+    b[:8, 14:] = True
+    g = GridMap(b, 0.5)
+    veh = VehicleParams(min_speed=min_speed)
+    planner = BJADWAPlanner(g, veh)
+    res = simulate(g, [6.4, 2.0, 0.0], [8.0, 8.0], planner=planner, max_time=40.0)
+    assert res.collision == "none"
+    if min_speed < 0:
+        assert res.success and res.states[:, 3].min() < -0.1
+    else:
+        assert not res.success and res.states[:, 3].min() >= 0.0 and planner.recoveries == 0
