@@ -348,7 +348,9 @@ class BJADWAPlanner:
                 continue
             if base is self._wide_grid:
                 # the way round the one-cell passages only if it is at most 1.5x (+2 cells) as long
-                ref = self._plan_grid if extra_blocked is None else self._plan_grid.with_blocked(extra_blocked)
+                ref = self._plan_grid
+                if extra_blocked is not None:
+                    ref = ref.with_blocked(extra_blocked)
                 if ref.is_free(start) and ref.is_free(goal):
                     if result.length > 1.5 * plan(ref, start, goal, method="astar").length + 2.0:
                         continue

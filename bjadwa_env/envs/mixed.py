@@ -28,9 +28,9 @@ class MixedEnv(GridMapEnv):
     ## Action Space
 
     ``Box(-1, 1, (2,), float32)``: commanded speed and steering angle, mapped linearly onto
-    ``[min_speed, max_speed]`` (``[-0.3, 1]`` m/s here) and ``[-max_steer, max_steer]`` (``env.unwrapped.action_to_command``);
-    the acceleration and steering-rate limits apply. Out-of-range values are clipped; NaN/inf raise
-    ``ValueError``.
+    ``[min_speed, max_speed]`` (``[-0.3, 1]`` m/s here) and ``[-max_steer, max_steer]``
+    (``env.unwrapped.action_to_command``); the acceleration and steering-rate limits apply.
+    Out-of-range values are clipped; NaN/inf raise ``ValueError``.
 
     ## Observation Space
 
