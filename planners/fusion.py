@@ -2,7 +2,8 @@
 
 1. **Global path.** BJA* (``planners.plan(..., method="bja_star")``) on the grid inflated by half
    the car's width (falling back to the raw grid when the inflated one disconnects start and
-   goal), then post-processing (key nodes, redundant-node removal, cubic Bézier corners:
+   goal; a way round one-cell passages is preferred when it is not much longer), then
+   post-processing (key nodes, redundant-node removal, cubic Bézier corners:
    ``planners.smoothing.smooth_path``) into the reference path, a world polyline in metres.
 2. **Local tracking.** Each control step the car is projected onto the reference path (its
    progress ``s`` only moves forward, within a window), and the DWA gets the stretch of path
@@ -64,6 +65,10 @@ class FusionConfig:
     While a stop line stands, the path is replanned at most every ``conflict_replan_interval`` s
     with the movers' predicted sweeps (``sweep_horizon`` s) marked as obstacles; a path around
     them replaces the reference, otherwise the car waits.
+
+    ``avoid_narrow``: plan first on the inflated grid with its one-cell passages closed
+    (:func:`narrow_cells`) and take that path if it is at most 1.5x (+2 cells) as long as the
+    shortest; a car with a turning radius near the cell size cannot enter them round a corner.
 
     Recovery (only for a car with ``min_speed < 0``): after standing ``recovery_timeout`` s with no
     stop line, back up ``recovery_distance`` m (see the module docstring); 0 turns it off.
