@@ -148,7 +148,11 @@ def _fusion_config(u: Any, **overrides: Any) -> FusionConfig:
 #:   detours planned around the cars' sweeps over 30 s (which keeps it in its own lane between
 #:   the parked obstacles); no elastic band (it would push the path off the parked obstacles into
 #:   the oncoming lane).
+#: * Mixed: the elastic band keeps the path 1.5 m (not 1 m) clear where Map 4 allows, so the car
+#:   swings wide enough into its right-angle turns (chosen on seeds 0-99: 96 % against 91 %;
+#:   1 m and 2 m are worse).
 EXPERT_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
+    "MixedEnv": {"fusion": {"relax_clearance": 1.5}},
     "CrossingEnv": {"dwa": {"rest_horizon": 0.0}},
     "OncomingEnv": {"fusion": {"sweep_horizon": 30.0, "conflict_horizon": 14.0, "conflict_distance": 14.0,
                                "relax_clearance": 0.0}},
