@@ -2,7 +2,8 @@
 
 1. **Global path.** BJA* (``planners.plan(..., method="bja_star")``) on the grid inflated by half
    the car's width (falling back to the raw grid when the inflated one disconnects start and
-   goal), then post-processing (key nodes, redundant-node removal, cubic Bézier corners:
+   goal; a way round one-cell passages is preferred when it is not much longer), then
+   post-processing (key nodes, redundant-node removal, cubic Bézier corners:
    ``planners.smoothing.smooth_path``) into the reference path, a world polyline in metres.
 2. **Local tracking.** Each control step the car is projected onto the reference path (its
    progress ``s`` only moves forward, within a window), and the DWA gets the stretch of path
@@ -15,7 +16,14 @@
 4. **Global correction.** The reference path is replanned from the car's position when the car
    strays more than ``replan_deviation`` m from it, and — with the blocking movers marked as
    obstacles — when the car has been stopped with nothing admissible (or a stop command) for
-   ``blocked_timeout`` s (a parked or slow mover sitting on the path).
+   ``blocked_timeout`` s (a parked or slow mover sitting on the path) — or waiting at a stop line
+   held by movers that stand still (a mover yielding to the car would otherwise wait for it, and
+   it for the mover).
+5. **Recovery.** A car that has stood for ``recovery_timeout`` s with no stop line ahead (wedged
+   at a corner it cannot round: every forward rollout touches an obstacle) backs up — when its
+   ``min_speed`` allows reversing — along the admissible reverse rollout of the dynamic window that
+   turns it most towards the look-ahead point (or, already inside a safety margin, the one keeping
+   the largest gap), for ``recovery_distance`` m, then replans.
 
 The planner knows nothing of Gymnasium: :mod:`planners.simulation` runs it on a grid with moving
 discs, and :class:`agents.expert.ExpertPolicy` wraps it for the env.
@@ -57,6 +65,13 @@ class FusionConfig:
     While a stop line stands, the path is replanned at most every ``conflict_replan_interval`` s
     with the movers' predicted sweeps (``sweep_horizon`` s) marked as obstacles; a path around
     them replaces the reference, otherwise the car waits.
+
+    ``avoid_narrow``: plan first on the inflated grid with its one-cell passages closed
+    (:func:`narrow_cells`) and take that path if it is at most 1.5x (+2 cells) as long as the
+    shortest; a car with a turning radius near the cell size cannot enter them round a corner.
+
+    Recovery (only for a car with ``min_speed < 0``): after standing ``recovery_timeout`` s with no
+    stop line, back up ``recovery_distance`` m (see the module docstring); 0 turns it off.
     """
 
     global_method: str = "bja_star"
@@ -76,6 +91,9 @@ class FusionConfig:
     conflict_replan_interval: float = 1.0
     relax_clearance: float = 1.0
     sweep_horizon: float = 8.0
+    recovery_timeout: float = 3.0
+    avoid_narrow: bool = True
+    recovery_distance: float = 0.6
 
     def __post_init__(self) -> None:
         if self.global_method not in METHODS:
@@ -84,7 +102,7 @@ class FusionConfig:
                 f"choose one of {sorted(METHODS)}")
         for f in fields(self):
             val = getattr(self, f.name)
-            if f.name in ("global_method", "smoothing", "conflict_check") or val is None:
+            if f.name in ("global_method", "smoothing", "conflict_check", "avoid_narrow") or val is None:
                 continue
             if not (np.isfinite(val) and val >= 0):
                 raise ValueError(f"FusionConfig.{f.name} must be finite and >= 0, got {val}")
@@ -222,6 +240,24 @@ def _conflict_zone(pts: np.ndarray, pos: np.ndarray, vel: np.ndarray, reach: np.
     return -1
 
 
+def narrow_cells(blocked: np.ndarray) -> np.ndarray:
+    """Free cells of one-cell passages: blocked (or the map edge) on both sides, left and right or
+    above and below."""
+    pad = np.pad(np.asarray(blocked, dtype=bool), 1, constant_values=True)
+    lr = pad[1:-1, :-2] & pad[1:-1, 2:]
+    ud = pad[:-2, 1:-1] & pad[2:, 1:-1]
+    return ~blocked & (lr | ud)
+
+
+def _with_free(grid: GridMap, source: np.ndarray, cells: tuple[tuple[int, int], ...]) -> GridMap:
+    """``grid`` with the in-bounds ``(x, y)`` cells freed where ``source`` has them free."""
+    mask = grid.blocked.copy()
+    for x, y in cells:
+        if 0 <= x < grid.width and 0 <= y < grid.height and not source[y, x]:
+            mask[y, x] = False
+    return GridMap(mask, grid.resolution, grid.name)
+
+
 def resample_polyline(points: np.ndarray, spacing: float) -> np.ndarray:
     """Insert points so that consecutive points of the polyline are at most ``spacing`` apart."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
@@ -259,6 +295,12 @@ class BJADWAPlanner:
         inflation = self.config.plan_inflation
         self._inflation = 0.5 * self.vehicle.width if inflation is None else float(inflation)
         self._plan_grid = GridMap(grid.inflated(self._inflation), grid.resolution, grid.name + "+infl")
+        self._wide_grid: GridMap | None = None
+        if self.config.avoid_narrow:
+            narrow = narrow_cells(self._plan_grid.blocked)
+            if narrow.any():
+                self._wide_grid = GridMap(self._plan_grid.blocked | narrow, grid.resolution,
+                                          grid.name + "+wide")
         self.reference_path = np.empty((0, 2))
         self.goal = np.zeros(2)
         self._s = np.empty(0)
@@ -270,6 +312,10 @@ class BJADWAPlanner:
         self.stop_line: float | None = None
         self._since_conflict_plan = np.inf
         self.last_sharp_turn = 0.0
+        self.stall_time = 0.0
+        #: metres still to back up in a recovery manoeuvre (0 = driving normally)
+        self.reversing = 0.0
+        self.recoveries = 0
 
     @classmethod
     def classic(cls, grid: GridMap, vehicle: VehicleParams | None = None, dt: float = 0.1,
@@ -293,14 +339,28 @@ class BJADWAPlanner:
         goal = tuple(int(c) for c in self.grid.world_to_cell(goal_xy))
         method = self.config.global_method
         path = None
-        for base in (self._plan_grid, self.grid):
+        bases = [self._plan_grid, self.grid]
+        if self._wide_grid is not None:
+            bases.insert(0, self._wide_grid)
+        for base in bases:
             g = base if extra_blocked is None else base.with_blocked(extra_blocked)
+            if base is self._wide_grid:       # the car's own cell and the goal's stay open
+                g = _with_free(g, self._plan_grid.blocked, (start, goal))
             if not (g.is_free(start) and g.is_free(goal)):
                 continue
             result = plan(g, start, goal, method=method)
-            if result.success:
-                path, self.last_sharp_turn = self._post_process(base, result.path)
-                break
+            if not result.success:
+                continue
+            if base is self._wide_grid:
+                # the way round the one-cell passages only if it is at most 1.5x (+2 cells) as long
+                ref = self._plan_grid
+                if extra_blocked is not None:
+                    ref = ref.with_blocked(extra_blocked)
+                if ref.is_free(start) and ref.is_free(goal):
+                    if result.length > 1.5 * plan(ref, start, goal, method="astar").length + 2.0:
+                        continue
+            path, self.last_sharp_turn = self._post_process(base, result.path)
+            break
         relax_grid = self.grid if extra_blocked is None else self.grid.with_blocked(extra_blocked)
         self.global_plan_ms += (time.perf_counter() - t0) * 1e3
         if path is None:
@@ -353,6 +413,9 @@ class BJADWAPlanner:
         self.global_plan_ms = 0.0
         self.stop_line = None
         self._since_conflict_plan = np.inf
+        self.stall_time = 0.0
+        self.reversing = 0.0
+        self.recoveries = 0
         if reference_path is None:
             reference_path = self.plan_reference(state[:2], self.goal)
             if reference_path is None:   # nothing connects: head straight for the goal
@@ -564,8 +627,65 @@ class BJADWAPlanner:
                                   None if stop is None else stop - s_local)
         self.stop_line = stop
         stopped = abs(state[3]) < 0.05 and result.command[0] < 0.05
-        waiting = stop is not None and not result.braking
+        waiting = stop is not None and not result.braking and not self._movers_standing(state, movers)
         held = (result.braking or stopped) and not waiting
         self.blocked_time = self.blocked_time + self.dt if held else 0.0
-        return FusionStep(result.command, result, target, self.progress, deviation, replanned,
+        command = result.command
+        self.stall_time = self.stall_time + self.dt if stopped and stop is None else 0.0
+        if self.reversing <= 0.0 and (cfg.recovery_distance > 0 and self.vehicle.min_speed < 0
+                                      and self.stall_time >= cfg.recovery_timeout):
+            self.reversing = cfg.recovery_distance
+            self.recoveries += 1
+            self.stall_time = 0.0
+        if self.reversing > 0.0:
+            back = self._reverse_command(state, result, target)
+            if back is None:
+                self.reversing = 0.0
+            else:
+                command = back
+                self.reversing -= abs(float(state[3])) * self.dt + 1e-3
+                if self.reversing <= 0.0:       # backed up: plan afresh from here
+                    self.reversing = 0.0
+                    new = self.plan_reference(state[:2], self.goal)
+                    if new is not None:
+                        self.set_reference(new)
+                        self.replans += 1
+                        replanned = "recovery"
+        return FusionStep(command, result, target, self.progress, deviation, replanned,
                           plan_ms=(time.perf_counter() - t0) * 1e3)
+
+    def _movers_standing(self, state: np.ndarray, movers: MovingObstacles | None) -> bool:
+        """Every mover within ``blocker_range`` of the car stands still (and there is one)."""
+        pos, vel, rad = mover_discs(movers)
+        if len(pos) == 0:
+            return False
+        near = np.hypot(*(pos - state[:2]).T) - rad <= self.config.blocker_range
+        return bool(near.any()) and bool(np.all(np.hypot(*vel[near].T) < 0.05))
+
+    def _reverse_command(self, state: np.ndarray, result: DWAResult,
+                         target: np.ndarray) -> tuple[float, float] | None:
+        """The admissible reverse command of the dynamic window whose rollout ends heading most
+        towards ``target``; when none is admissible, the reverse command whose rollout keeps the
+        largest gap if that gap is positive or no smaller than the standing car's; else ``None``."""
+        reverse = result.commands[:, 0] < -1e-6
+        back = np.flatnonzero(result.admissible & reverse)
+        if len(back) == 0:
+            # already inside a safety margin (every rollout "violates" it from the first instant):
+            # back out along the reverse rollout keeping the largest gap, if it touches nothing or
+            # (the car's discs already overlap a mover that stands by it) never comes closer than now
+            gaps = np.where(reverse, result.clearance, -np.inf)
+            k = int(np.argmax(gaps))
+            if not (reverse[k] and (gaps[k] > 0.0 or gaps[k] >= result.clearance[-1] - 1e-9)):
+                return None
+            return float(result.commands[k, 0]), float(result.commands[k, 1])
+        end = result.trajectories[back, -1]
+        # back onto the reference path, lined up with it: distance to its nearest point plus the
+        # heading error against its tangent there (m + 0.3 m/rad)
+        path = self.reference_path
+        d = np.hypot(end[:, None, 0] - path[None, :, 0], end[:, None, 1] - path[None, :, 1])
+        j = np.minimum(np.argmin(d, axis=1), len(path) - 2)
+        tangent = np.arctan2(path[j + 1, 1] - path[j, 1], path[j + 1, 0] - path[j, 0])
+        err = np.abs((tangent - end[:, 2] + np.pi) % (2 * np.pi) - np.pi)
+        cost = d[np.arange(len(back)), j] + 0.3 * err - 1e-3 * np.abs(result.commands[back, 0])
+        k = back[int(np.argmin(cost))]
+        return float(result.commands[k, 0]), float(result.commands[k, 1])
