@@ -17,7 +17,8 @@ One control step:
    ``safety_margin`` of a static obstacle (cells of the grid, outside the map counts as blocked;
    exact disc-to-square distance near obstacles, the grid's distance transform farther away) or of
    a moving obstacle **predicted at the same future instant** with constant velocity
-   (``p(t) = p₀ + v·t``; each mover is covered by discs along its footprint), for which the margin
+   (``p(t) = p₀ + v·t``, reflected at the ends of a mover's known patrol line, see
+   :func:`predict_discs`; each mover is covered by discs along its footprint), for which the margin
    is ``safety_margin + mover_margin + mover_margin_growth·t`` (the prediction grows uncertain).
    "Cannot stop before the nearest obstacle" is exactly a collision in the braking tail; a stop
    line from the fusion's gap acceptance (``stop_at``) is respected the same way (the tail must
@@ -419,7 +420,7 @@ def local_density(blocked: np.ndarray, res: float, x: float, y: float, radius: f
 
 @njit(cache=True)
 def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clearance, field, fres,
-              disc_offsets, disc_radius, margin, mpos, mvel, mrad, predict_movers,
+              disc_offsets, disc_radius, margin, mpos, mvel, mrad, mpred, predict_movers,
               path, target, goal, weights, params, mode, traj, terms, gap, admissible, scores, ttc):
     """Roll out, check and score every command in one pass (see the module docstring).
 
@@ -451,8 +452,8 @@ def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clea
     for m in range(nm):
         for k in range(nk):
             t = (k + 1) * dt
-            qx = mpos[m, 0] + (mvel[m, 0] * t if predict_movers else 0.0)
-            qy = mpos[m, 1] + (mvel[m, 1] * t if predict_movers else 0.0)
+            qx = mpred[k, m, 0] if predict_movers else mpos[m, 0]
+            qy = mpred[k, m, 1] if predict_movers else mpos[m, 1]
             d0 = np.hypot(qx - state[0], qy - state[1])
             relevant[k, m] = d0 - mrad[m] - reach - mover_margin - mover_growth * t <= vmax * t + cap
     cur = np.empty(5)
@@ -521,8 +522,8 @@ def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clea
                 if not relevant[k, m]:
                     continue
                 if predict_movers:
-                    mx = mpos[m, 0] + mvel[m, 0] * t
-                    my = mpos[m, 1] + mvel[m, 1] * t
+                    mx = mpred[k, m, 0]
+                    my = mpred[k, m, 1]
                 else:
                     mx = mpos[m, 0]
                     my = mpos[m, 1]
@@ -556,8 +557,8 @@ def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clea
                 px = cur[0] + disc_offsets[j] * c
                 py = cur[1] + disc_offsets[j] * s
                 for m in range(nm):
-                    rx = mpos[m, 0] + mvel[m, 0] * t0 - px
-                    ry = mpos[m, 1] + mvel[m, 1] * t0 - py
+                    rx = mpred[nk - 1, m, 0] - px
+                    ry = mpred[nk - 1, m, 1] - py
                     vv = mvel[m, 0] * mvel[m, 0] + mvel[m, 1] * mvel[m, 1]
                     tau = 0.0 if vv <= 0.0 else min(max(-(rx * mvel[m, 0] + ry * mvel[m, 1]) / vv, 0.0),
                                                     rest_horizon)
@@ -665,19 +666,77 @@ def mover_discs(movers: MovingObstacles | None) -> tuple[np.ndarray, np.ndarray,
 _DISC_CACHE: list = []
 
 
-def _mover_discs(movers: MovingObstacles) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _disc_layout(movers: MovingObstacles) -> tuple[np.ndarray, np.ndarray]:
+    """The mover index of each disc of :func:`mover_discs` and its offset along the mover's heading."""
     hl = movers.half_extents[:, 0]
     hw = movers.half_extents[:, 1]
     rect = (hl > 0) & (hw > 0)
     if not rect.any():
-        return movers.positions, movers.velocities, movers.radii
+        return np.arange(len(movers)), np.zeros(len(movers))
     counts = np.where(rect, np.ceil(np.where(rect, 1.5 * hl / np.maximum(hw, 1e-9), 1.0)), 1).astype(np.int64)
     counts = np.minimum(counts, 4)
     idx = np.repeat(np.arange(len(movers)), counts)
     j = np.concatenate([np.arange(c) for c in counts])
     k = counts[idx].astype(np.float64)
     seg = np.where(rect[idx], hl[idx] / k, 0.0)
-    off = np.where(rect[idx], -hl[idx] + seg * (2 * j + 1), 0.0)
+    return idx, np.where(rect[idx], -hl[idx] + seg * (2 * j + 1), 0.0)
+
+
+def predict_discs(movers: MovingObstacles | None, pos: np.ndarray, vel: np.ndarray,
+                  times: np.ndarray) -> np.ndarray:
+    """Predicted positions ``(len(times), K, 2)`` of the discs ``pos``/``vel`` of :func:`mover_discs`.
+
+    Constant velocity, except that a mover with a known patrol line (``movers.patrol_ends``) turns
+    back at the line's ends: its centre's arc length along the line is folded into ``[0, L]`` (a
+    reflection, period ``2L``) and its discs follow the reversed heading.
+    """
+    t = np.asarray(times, dtype=np.float64).reshape(-1, 1, 1)
+    pred = pos[None] + vel[None] * t
+    if movers is None or len(movers) == 0 or len(pos) == 0:
+        return pred
+    ends = movers.patrol_ends
+    idx, off = _disc_layout(movers)
+    patrol = np.all(np.isfinite(ends), axis=1)[idx]
+    if not patrol.any():
+        return pred
+    e = ends[idx[patrol]]
+    a, b = e[:, 0:2], e[:, 2:4]
+    length = np.hypot(*(b - a).T)
+    ok = length > 1e-9
+    u = (b - a) / np.maximum(length, 1e-9)[:, None]
+    head = movers.headings[idx[patrol]]
+    h = np.stack([np.cos(head), np.sin(head)], axis=1)
+    o = off[patrol]
+    centre = pos[patrol] - o[:, None] * h
+    rel = centre - a
+    s0 = np.sum(rel * u, axis=1)
+    lateral = rel - s0[:, None] * u
+    vs = np.sum(vel[patrol] * u, axis=1)
+    L = np.maximum(length, 1e-9)
+    s = np.mod(s0[None] + vs[None] * t[:, :, 0], 2.0 * L[None])       # (T, P)
+    back = s > L[None]
+    s_f = np.where(back, 2.0 * L[None] - s, s)
+    # heading along the line at time t: the current one, reversed after every odd number of turns
+    hs = np.sign(np.sum(h * u, axis=1))
+    dirn = np.where(vs != 0.0, np.sign(vs), hs)[None] * np.where(back, -1.0, 1.0)
+    moving = (vs != 0.0)[None]
+    dirn = np.where(moving, dirn, hs[None])
+    disc = (a[None] + s_f[..., None] * u[None] + lateral[None]
+            + o[None, :, None] * dirn[..., None] * u[None])
+    refl = np.where((ok & (vs != 0.0))[None, :, None], disc, pred[:, patrol])
+    pred[:, patrol] = refl
+    return pred
+
+
+def _mover_discs(movers: MovingObstacles) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    hl = movers.half_extents[:, 0]
+    hw = movers.half_extents[:, 1]
+    rect = (hl > 0) & (hw > 0)
+    if not rect.any():
+        return movers.positions, movers.velocities, movers.radii
+    idx, off = _disc_layout(movers)
+    k = np.bincount(idx, minlength=len(movers))[idx].astype(np.float64)
+    seg = np.where(rect[idx], hl[idx] / k, 0.0)
     head = movers.headings[idx]
     pos = movers.positions[idx] + off[:, None] * np.stack([np.cos(head), np.sin(head)], axis=1)
     rad = np.where(rect[idx], np.hypot(seg, hw[idx]), movers.radii[idx])
@@ -765,6 +824,10 @@ class _DWABase:
         params = np.append(params, -1.0 if stop_at is None else max(float(stop_at), 0.0))
         if not predict:
             mvel = np.zeros_like(mvel)
+        nk = self.config.steps + self._tail
+        times = self.config.dt * np.arange(1, nk + 1)
+        mpred = np.ascontiguousarray(predict_discs(movers, mpos, mvel, times) if predict
+                                     else np.broadcast_to(mpos, (nk,) + mpos.shape))
         goal3 = np.zeros(3)
         if goal is not None and goal_radius > 0:
             goal3[:2] = np.asarray(goal, dtype=np.float64).reshape(2)
@@ -775,7 +838,7 @@ class _DWABase:
                          grid.blocked, float(grid.resolution), grid.clearance, field, fres, self._offsets,
                          self._disc_radius, float(self.config.safety_margin),
                          np.ascontiguousarray(mpos), np.ascontiguousarray(mvel),
-                         np.ascontiguousarray(mrad), predict, path, target, goal3, weights, params,
+                         np.ascontiguousarray(mrad), mpred, predict, path, target, goal3, weights, params,
                          self.mode, self._traj, self._terms, self._gap, self._adm, self._scores,
                          self._ttc)
         chosen = best

@@ -1,7 +1,8 @@
 """Moving obstacles as the planners see them: discs with constant-velocity prediction.
 
 The env's ``unwrapped.movers`` returns this type, and the DWA predicts each obstacle at the same
-future instants as its own rollouts: ``p(t) = p₀ + v·t``.
+future instants as its own rollouts: ``p(t) = p₀ + v·t`` — except a mover with a known patrol line
+(``patrol_ends``), which the DWA predicts to turn back at the line's ends (``planners.dwa.predict_discs``).
 """
 
 from __future__ import annotations
@@ -25,6 +26,9 @@ class MovingObstacles:
     radii: np.ndarray
     headings: np.ndarray = field(default=None)  # type: ignore[assignment]
     half_extents: np.ndarray = field(default=None)  # type: ignore[assignment]
+    #: ``(M, 4)`` patrol line ``(x0, y0, x1, y1)`` of a mover that drives back and forth between two
+    #: points (it turns back at each end); NaN rows (the default) for movers without one
+    patrol_ends: np.ndarray = field(default=None)  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         self.positions = np.asarray(self.positions, dtype=np.float64).reshape(-1, 2)
@@ -35,6 +39,8 @@ class MovingObstacles:
                          else np.asarray(self.headings, dtype=np.float64).reshape(m))
         self.half_extents = (np.zeros((m, 2)) if self.half_extents is None
                              else np.asarray(self.half_extents, dtype=np.float64).reshape(m, 2))
+        self.patrol_ends = (np.full((m, 4), np.nan) if self.patrol_ends is None
+                            else np.asarray(self.patrol_ends, dtype=np.float64).reshape(m, 4))
         for name in ("positions", "velocities", "radii"):
             if not np.all(np.isfinite(getattr(self, name))):
                 raise ValueError(f"MovingObstacles.{name} must be finite")

@@ -14,6 +14,7 @@ from planners.dwa import (
     ImprovedDWAConfig,
     local_density,
     mover_discs,
+    predict_discs,
     static_distance,
 )
 from planners.grid import GridMap
@@ -219,3 +220,37 @@ def test_mover_footprints_are_covered_by_discs():
 def test_bad_state_is_an_error():
     with pytest.raises(ValueError, match="finite"):
         ImprovedDWA(VEH).control(np.array([np.nan, 0, 0, 0, 0]), open_grid(), np.zeros(2))
+
+
+def test_patrolling_movers_are_predicted_to_turn_back_at_the_line_ends():
+    """A box mover patrolling (0, 0)-(2, 0) at 1 m/s, centre at 1.5: its centre is folded back into
+    the line (reflection) and its discs follow the reversed heading; without a line it runs on."""
+    line = MovingObstacles([[1.5, 0.0]], [[1.0, 0.0]], [0.45], [0.0], [[0.4, 0.2]], [[0.0, 0.0, 2.0, 0.0]])
+    free = MovingObstacles([[1.5, 0.0]], [[1.0, 0.0]], [0.45], [0.0], [[0.4, 0.2]])
+    assert np.all(np.isnan(free.patrol_ends))
+    times = np.array([0.5, 1.0, 2.0, 3.0])
+    pos, vel, _ = mover_discs(line)
+    pred = predict_discs(line, pos, vel, times)
+    centre = pred.mean(axis=1)
+    np.testing.assert_allclose(centre[:, 0], [2.0, 1.5, 0.5, 0.5], atol=1e-12)
+    front = np.argmax(pos[:, 0])                         # the front disc leads again after turning
+    assert pred[1, front, 0] < centre[1, 0] < pred[0, front, 0]
+    assert pred[3, front, 0] > centre[3, 0]
+    np.testing.assert_allclose(predict_discs(free, pos, vel, times),
+                               pos[None] + vel[None] * times[:, None, None])
+
+
+def test_dwa_does_not_take_a_gap_a_patrol_mover_turns_back_into():
+    """The car waits 1.6 m behind a mover's patrol line end; the mover drives away from it and would
+    leave the car's path under constant velocity, but turns back at the end of its line. Knowing the
+    line, the full-speed straight rollouts that would meet it on its way back are inadmissible."""
+    grid = open_grid()
+    state = np.array([5.0, 10.0, 0.0, 1.0, 0.0])
+    pos, vel = [[7.6, 10.0]], [[0.6, 0.0]]
+    blind = MovingObstacles(pos, vel, [0.3])
+    aware = MovingObstacles(pos, vel, [0.3], patrol_ends=[[7.0, 10.0, 8.0, 10.0]])
+    dwa = ImprovedDWA(VEH)
+    res_blind = dwa.control(state, grid, np.array([15.0, 10.0]), None, blind)
+    straight_fast = (np.abs(res_blind.commands[:, 1]) < 1e-9) & (res_blind.commands[:, 0] > 0.9)
+    res_aware = dwa.control(state, grid, np.array([15.0, 10.0]), None, aware)
+    assert res_blind.admissible[straight_fast].sum() > res_aware.admissible[straight_fast].sum()

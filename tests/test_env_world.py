@@ -361,3 +361,32 @@ def test_patrol_movers_stay_on_their_lines_and_off_obstacles():
         speeds = np.hypot(*t.vel.T)
         assert np.all(speeds <= t.v_des + 1e-9)
     assert reversals > 0
+
+
+def test_mover_snapshot_carries_patrol_lines_and_movers_stay_on_them():
+    """Mixed's patrolling movers report their patrol line (flows none), and every mover's centre
+    stays on its line (within one step's travel of the ends) while it drives back and forth."""
+    env = gym.make("bjadwa/Mixed-v0")
+    env.reset(seed=3)
+    u = env.unwrapped
+    for _ in range(60):
+        movers = u.movers
+        ends = movers.patrol_ends
+        assert len(movers) > 0 and np.all(np.isfinite(ends))
+        a, b = ends[:, :2], ends[:, 2:]
+        d = b - a
+        length = np.hypot(*d.T)
+        s = np.sum((movers.positions - a) * d, axis=1) / length
+        lateral = np.abs(d[:, 0] * (movers.positions[:, 1] - a[:, 1])
+                         - d[:, 1] * (movers.positions[:, 0] - a[:, 0])) / length
+        assert np.all(lateral < 1e-6)
+        assert np.all((s > -0.1) & (s < length + 0.1))
+        env.step(env.action_space.sample() * 0.0)
+    env.close()
+    env = gym.make("bjadwa/Oncoming-v0")
+    env.reset(seed=0)
+    for _ in range(40):
+        env.step(env.action_space.sample() * 0.0)
+    movers = env.unwrapped.movers
+    assert len(movers) > 0 and np.all(np.isnan(movers.patrol_ends))
+    env.close()

@@ -133,8 +133,12 @@ class Traffic:
         """The active movers as ``planners.obstacles.MovingObstacles`` (fresh arrays)."""
         a = self.active
         half = np.where(self.kind[a, None] == DISC, 0.0, self.ext[a])
+        ln = self.lane[a]
+        lanes = self.lanes
+        ends = np.concatenate([lanes.p0[ln], lanes.p0[ln] + lanes.length[ln, None] * lanes.u[ln]], axis=1)
+        ends[lanes.mode[ln] != PATROL] = np.nan           # flows leave at their end: no turn back
         return MovingObstacles(self.pos[a].copy(), self.vel[a].copy(), self.radii()[a].copy(),
-                               self.ang[a].copy(), half)
+                               self.ang[a].copy(), half, ends)
 
 
 @njit(cache=True)
