@@ -123,15 +123,38 @@ def test_beta_zero_exact_equals_oracle_and_beta_is_ignored_by_the_proof(oracle_c
             assert r5.length == pytest.approx(dist, abs=1e-9)
 
 
+def with_links(graph: csr_matrix, links: np.ndarray, w: int) -> csr_matrix:
+    """The oracle's move graph plus the jump links ``(x0, y0, x1, y1)`` of one query, both ways."""
+    g = graph.tolil(copy=True)
+    for x0, y0, x1, y1 in links.tolist():
+        a, b = y0 * w + x0, y1 * w + x1
+        g[a, b] = g[b, a] = float(np.hypot(x1 - x0, y1 - y0))
+    return g.tocsr()
+
+
 @pytest.mark.parametrize("name", sorted(VARIANTS))
 def test_fast_mode_complete_valid_and_never_below_the_optimum(oracle_cases, name):
+    """Without jump links the fast mode never beats the neighbourhood's optimum; with them (the
+    default) it never beats the optimum of the neighbourhood plus that query's links."""
     for blocked, s, g, nbh, dist in oracle_cases:
-        r = VARIANTS[name](GridMap.from_array(blocked), s, g, neighbourhood=nbh)
-        assert r.success == np.isfinite(dist), (name, s, g)
-        if r.success:
-            assert validate_path(blocked, r.path, s, g) == (True, "ok")
-            assert r.length >= dist - 1e-9
-            assert r.expanded > 0 and r.generated >= r.expanded
+        grid = GridMap.from_array(blocked)
+        plain = VARIANTS[name](grid, s, g, neighbourhood=nbh, jump_links=False)
+        r = VARIANTS[name](grid, s, g, neighbourhood=nbh)
+        for res in (plain, r):
+            assert res.success == np.isfinite(dist), (name, s, g)
+            if res.success:
+                assert validate_path(blocked, res.path, s, g) == (True, "ok")
+                assert res.expanded > 0 and res.generated >= res.expanded
+        if not r.success:
+            continue
+        assert plain.length >= dist - 1e-9
+        links = r.info.get("jump_links", np.empty((0, 4), np.int64))
+        assert (name == "bja_star_2") == ("jump_links" not in r.info)
+        w = blocked.shape[1]
+        best = dist if len(links) == 0 else float(
+            dijkstra(with_links(oracle_graph(blocked, nbh), links, w), indices=s[1] * w + s[0])[g[1] * w + g[0]])
+        assert best <= dist + 1e-9
+        assert r.length >= best - 1e-9, (name, s, g)
 
 
 def test_move_masks_follow_the_validity_and_open_area_rules():
@@ -169,7 +192,11 @@ def test_complete_and_valid_on_sampled_movingai_scenarios(movingai_dir):
             r = fn(grid, sc.start, sc.goal)
             assert r.success, (name, sc)
             assert validate_path(grid.blocked, r.path, sc.start, sc.goal) == (True, "ok")
-            assert r.length >= exact.length - 1e-9
+            # the jump links are straight steps beyond the neighbourhood: the straight line S→G
+            # bounds them; without them the neighbourhood's optimum does
+            assert r.length >= np.hypot(sc.goal[0] - sc.start[0], sc.goal[1] - sc.start[1]) - 1e-9
+            plain = fn(grid, sc.start, sc.goal, jump_links=False)
+            assert plain.length >= exact.length - 1e-9
         count += 1
     assert count >= 40
 
@@ -329,10 +356,18 @@ def test_neighbourhood_switch_and_open_area_moves():
     grid = GridMap.from_array(np.zeros((13, 13), bool))
     r24 = bja_star(grid, (1, 1), (11, 6), mode="exact")
     r8 = bja_star(grid, (1, 1), (11, 6), mode="exact", neighbourhood=8)
-    fast = bja_star(grid, (1, 1), (11, 6))
+    fast = bja_star(grid, (1, 1), (11, 6), jump_links=False)
     steps = {name: np.abs(np.diff(r.path, axis=0)).max(axis=1) for name, r in
              (("24", r24), ("8", r8), ("fast", fast))}
     assert steps["24"].max() == 2 and steps["fast"].max() == 2 and steps["8"].max() == 1
+    # with the jump links (the default) the free line S→G is two straight steps by way of its jump
+    # point, and the search expands only those three nodes' worth
+    linked = bja_star(grid, (1, 1), (11, 6))
+    assert linked.info["jump_points"].tolist() == [[6, 3]]
+    assert linked.info["jump_links"].tolist() == [[1, 1, 6, 3], [11, 6, 6, 3]]
+    assert linked.path.tolist() == [[1, 1], [6, 3], [11, 6]]
+    assert linked.length == pytest.approx(np.hypot(5, 2) + np.hypot(5, 3))
+    assert linked.expanded <= 3
     assert r24.length == pytest.approx(5 * np.sqrt(5))            # five (2, 1) moves, no turn
     assert r24.turns == 0 and r8.turns >= 1 and r8.length > r24.length
     # from a corner cell (neighbours outside the map) only the inner 8 moves are allowed
@@ -480,3 +515,25 @@ def test_threads_sharing_a_grid_get_the_sequential_results():
     for r, o in zip(ref, got, strict=True):
         assert r.success == o.success and r.expanded == o.expanded
         assert np.array_equal(r.path, o.path)
+
+
+def test_jump_links_join_open_stretch_ends_to_their_jump_points_legally():
+    rng = np.random.default_rng(11)
+    seen = 0
+    for _ in range(30):
+        blocked = random_grid(rng, 24, 24, 0.15)
+        if (~blocked).sum() < 2:
+            continue
+        s, g = two_free_cells(rng, blocked)
+        r = bja_star(GridMap.from_array(blocked), s, g)
+        sel = r.info["jump_selection"]
+        ends = {tuple(sel.line[i]) for pair in sel.stretches[sel.open] for i in pair}
+        jumps = {tuple(j) for j in sel.jump_points.tolist()}
+        for x0, y0, x1, y1 in r.info["jump_links"].tolist():
+            seen += 1
+            assert (x0, y0) in ends and (x1, y1) in jumps
+            assert max(abs(x1 - x0), abs(y1 - y0)) > 2
+            assert segment_is_free(blocked, x0, y0, x1, y1)
+    assert seen >= 10
+    with pytest.raises(ValueError, match="jump_links"):
+        bja_star(GridMap.from_array(np.zeros((5, 5), bool)), (0, 0), (4, 4), jump_links="yes")

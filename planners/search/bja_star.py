@@ -57,7 +57,7 @@ from planners.grid import GridMap
 from planners.result import PlanResult
 from planners.search._heap import heap4_new
 from planners.search.astar import trace_path
-from planners.search.jump_points import JumpPointSelection, select_jump_points
+from planners.search.jump_points import JumpPointSelection, jump_links, select_jump_points
 from planners.search.meeting_node import MeetingNode, find_meeting_node
 from planners.search.neighbourhoods import MOVES_8, MOVES_24, move_costs
 from planners.search.workspace import PAD, SearchSide, Workspace, workspace
@@ -91,7 +91,7 @@ HEURISTICS = {"nbh": H_NBH, "octile": H_OCTILE, "euclidean": H_EUCLIDEAN, "manha
 MODES = ("fast", "exact")
 OPTIONS = ("jump_points", "bidirectional", "neighbourhood", "mode", "heuristic", "weight", "dense_weight",
            "beta", "epsilon", "d_cap", "jump_threshold", "meeting_step", "meeting_weight", "alternation",
-           "double_moves")
+           "double_moves", "jump_links")
 
 _SQRT2 = float(np.sqrt(2.0))
 _SQRT5 = float(np.sqrt(5.0))
@@ -236,8 +236,9 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
             costs: np.ndarray,
             s: int, goal: int, bidirectional: bool, exact: bool, kind: int,
             ways: np.ndarray, iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray, ivw: np.ndarray,
-            guide: float, beta: float, dspan: float, alternation: int,
-            g: np.ndarray, par: np.ndarray, st: np.ndarray, pos: np.ndarray, gen: int,
+            guide: float, beta: float, dspan: float, alternation: int, links: np.ndarray,
+            link_cost: np.ndarray,
+            g: np.ndarray, par: np.ndarray, st: np.ndarray, pos: np.ndarray, hb: np.ndarray, gen: int,
             kf: np.ndarray, nf: np.ndarray, kb: np.ndarray, nb: np.ndarray):
     """Forward (from S) and, if ``bidirectional``, backward (from G) best-first search on the padded
     flat grid of a :class:`~planners.search.workspace.Workspace` (``n`` cells, row stride ``wp``;
@@ -251,6 +252,9 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
     ``st`` follow the workspace's generation stamps (``st == gen`` open, ``gen + 1`` closed); the
     open lists are indexed 4-ary heaps (``pos[me + v]`` = v's slot while it is open, decrease-key
     on a cheaper G, so each holds every open node once and ``n + 1`` entries suffice). Returns
+    ``links`` holds the jump links of §2.1.2 as directed ``(source, target)`` rows of padded flat
+    cells (both directions of each), sorted by source, with their lengths in ``link_cost``; they
+    are relaxed after the moves of their source. Returns
     ``(cost, expanded, generated, meet_u, meet_v)``: the joining link runs from ``meet_u`` (forward tree) to
     ``meet_v`` (backward tree); ``meet_u < 0`` when no path exists.
     """
@@ -265,6 +269,7 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
     balanced = exact and bidirectional
     cap_exp = np.exp(dspan) - 1.0               # exp(d_cap - ε) - 1, the penalty's ceiling / β
     nseg = iv.shape[0] - 1
+    nlinks = links.shape[0]
     # roots: S on the forward side, G on the backward side (alone in their open lists: key 0)
     g[s] = 0.0
     par[s] = -1
@@ -339,11 +344,32 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
         uy = float(u // wp)
         met = False
         bits = masks[me + u]
-        while bits:
-            k = trailing_zeros(bits)       # the next legal move
-            bits &= bits - np.uint32(1)
-            v = u + sign * offs[k]
-            ng = gu + costs[k]
+        # the jump links leaving u (§2.1.2; sorted by source, so a binary search finds them)
+        li = 0
+        hi = nlinks
+        while li < hi:
+            mid = (li + hi) >> 1
+            if links[mid, 0] < u:
+                li = mid + 1
+            else:
+                hi = mid
+        lend = li
+        while lend < nlinks and links[lend, 0] == u:
+            lend += 1
+        while bits or li < lend:
+            if bits:
+                k = trailing_zeros(bits)       # the next legal move
+                bits &= bits - np.uint32(1)
+                v = u + sign * offs[k]
+                ng = gu + costs[k]
+                x = ux + sign * mvx[k]
+                y = uy + sign * mvy[k]
+            else:
+                v = links[li, 1]               # a jump link: a straight step along an open stretch
+                ng = gu + link_cost[li]
+                li += 1
+                x = float(v % wp)
+                y = float(v // wp)
             sv = st[ot + v] if bidirectional else 0
             if bidirectional and sv >= opened:
                 if not exact and sv == closed:
@@ -380,9 +406,16 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
                     best = ng + g[ot + v]                # a connection through v (exact mode's μ)
                     meet_u = v
                     meet_v = v
-                # the piecewise evaluation F = G + H_i (Eq. 1, 6, 7)
-                x = ux + sign * mvx[k]
-                y = uy + sign * mvy[k]
+                if not fresh:
+                    # decrease-key: H_i depends on the node alone, so its cached value holds
+                    key = ng + hb[me + v] - TIE_EPS * ng
+                    if forward:
+                        _sift_up(kf, nf, pos, 0, pos[v], key, v)
+                    else:
+                        _sift_up(kb, nb, pos, n, pos[n + v], key, v)
+                    generated += 1
+                    continue
+                # the piecewise evaluation F = G + H_i (Eq. 1, 6, 7), computed once per node and side
                 if balanced:
                     # exact mode: the average potential (h(n, target) - h(n, root)) / 2 of each
                     # side; the two sides' keys sum to a lower bound on any S-G path between them
@@ -411,19 +444,44 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
                             hv += beta * cap_exp        # beyond d_cap the penalty is a constant
                         elif d > eps:
                             hv += beta * (np.exp(d - eps) - 1.0)        # penalty term C_i (Eq. 5)
+                hb[me + v] = hv
                 key = ng + hv - TIE_EPS * ng
                 if forward:
-                    if fresh:
-                        size_f += 1
-                    _sift_up(kf, nf, pos, 0, size_f - 1 if fresh else pos[v], key, v)
+                    size_f += 1
+                    _sift_up(kf, nf, pos, 0, size_f - 1, key, v)
                 else:
-                    if fresh:
-                        size_b += 1
-                    _sift_up(kb, nb, pos, n, size_b - 1 if fresh else pos[n + v], key, v)
+                    size_b += 1
+                    _sift_up(kb, nb, pos, n, size_b - 1, key, v)
                 generated += 1
         if met:
             break
     return best, expanded, generated, meet_u, meet_v
+
+
+@njit(cache=True)
+def _link_table(cells: np.ndarray, wp: int, pad: int) -> tuple:
+    """Jump links ``(x0, y0, x1, y1)`` → the kernel's table: both directions of each as
+    ``(source, target)`` padded flat cells sorted by source, and their Euclidean lengths."""
+    m = cells.shape[0]
+    flat = np.empty((2 * m, 2), np.int64)
+    for i in range(m):
+        a = (cells[i, 1] + pad) * wp + cells[i, 0] + pad
+        b = (cells[i, 3] + pad) * wp + cells[i, 2] + pad
+        flat[2 * i, 0] = a
+        flat[2 * i, 1] = b
+        flat[2 * i + 1, 0] = b
+        flat[2 * i + 1, 1] = a
+    order = np.argsort(flat[:, 0], kind="mergesort")
+    links = flat[order]
+    cost = np.empty(2 * m, np.float64)
+    for i in range(2 * m):
+        u = links[i, 0]
+        v = links[i, 1]
+        cost[i] = np.hypot(float(v % wp - u % wp), float(v // wp - u // wp))
+    return links, cost
+
+
+_NO_LINKS = (np.empty((0, 2), np.int64), np.empty(0, np.float64))
 
 
 def _join(ws: Workspace, par: np.ndarray, meet_u: int, meet_v: int, bidirectional: bool) -> np.ndarray:
@@ -450,6 +508,7 @@ class _GridState:
         self.offs = (MOVES_24[:, 1] * ws.wp + MOVES_24[:, 0]).astype(np.int64)   # flat move offsets
         self.buffers = SearchSide(2 * ws.n)
         self.pos = np.empty(2 * ws.n, np.int32)           # each open node's slot in its open list
+        self.h = np.empty(2 * ws.n, np.float64)           # each generated node's H_i (valid with its stamp)
         self.open_lists = (heap4_new(16), heap4_new(16))
         self._masks: dict[tuple[int, bool], np.ndarray] = {}
 
@@ -568,10 +627,10 @@ def _check_options(name: str, options: dict[str, Any]) -> dict[str, Any]:
            "heuristic": None, "weight": DEFAULT_WEIGHT, "beta": DEFAULT_BETA, "epsilon": DEFAULT_EPSILON,
            "d_cap": DEFAULT_D_CAP,
            "jump_threshold": 3, "meeting_step": 10, "meeting_weight": DEFAULT_MEETING_WEIGHT,
-           "alternation": DEFAULT_ALTERNATION, "double_moves": True,
+           "alternation": DEFAULT_ALTERNATION, "double_moves": True, "jump_links": True,
            "dense_weight": DEFAULT_DENSE_WEIGHT}
     opt.update(options)
-    for key in ("jump_points", "bidirectional", "double_moves"):
+    for key in ("jump_points", "bidirectional", "double_moves", "jump_links"):
         if not isinstance(opt[key], (bool, np.bool_)):
             raise ValueError(f"{name}: option {key} must be True or False, got {opt[key]!r}")
     if opt["neighbourhood"] not in (8, 24) or isinstance(opt["neighbourhood"], bool):
@@ -715,6 +774,14 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     dense = weight if opt["dense_weight"] is None or exact else float(opt["dense_weight"])
     ivw = np.where(iveps > float(opt["epsilon"]), dense, weight)
     iv += PAD
+    # §2.1.2 the jump links along the open stretches of S→G (the fast mode's; the exact mode stays
+    # optimal for the neighbourhood alone)
+    links, link_cost = _NO_LINKS
+    if selection is not None and opt["jump_links"] and not exact:
+        cells = jump_links(blocked, selection)
+        info["jump_links"] = cells
+        if len(cells):
+            links, link_cost = _link_table(cells, ws.wp, PAD)
     with ws.lock:
         buf = state.buffers
         gen = buf.next_gen()
@@ -723,8 +790,8 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
             masks, ws.n, ws.wp, state.offs, _MOVES_X, _MOVES_Y, _COSTS_24, ws.index(s), ws.index(g),
             bidirectional, exact, kind, ways, iv, ivt, iveps, ivw, float(opt["meeting_weight"]), beta,
             float(opt["d_cap"]) - float(opt["epsilon"]),
-            ALTERNATIONS.index(opt["alternation"]), buf.g, buf.parent, buf.stamp, state.pos, gen,
-            kf, nf, kb, nb)
+            ALTERNATIONS.index(opt["alternation"]), links, link_cost, buf.g, buf.parent, buf.stamp,
+            state.pos, state.h, gen, kf, nf, kb, nb)
         path = _join(ws, buf.parent, meet_u, meet_v, bidirectional) if meet_u >= 0 else None
     dt = time.perf_counter() - t0
     if path is None:

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from planners.geometry import _supercover, supercover
+from planners.geometry import _supercover, segment_is_free, supercover
 
 
 @dataclass(frozen=True)
@@ -176,3 +176,38 @@ def select_jump_points(blocked: np.ndarray, start: tuple[int, int], goal: tuple[
         blocked, line, float(threshold))
     return JumpPointSelection(line, runs, flanks, d1, float(d2), float(d3), stretches, spans, is_open,
                               jump_points)
+
+
+@njit(cache=True)
+def _links(blocked: np.ndarray, line: np.ndarray, stretches: np.ndarray, is_open: np.ndarray,
+           jump_points: np.ndarray) -> np.ndarray:
+    out = np.empty((2 * jump_points.shape[0], 4), np.int64)
+    m = 0
+    j = 0
+    for k in range(stretches.shape[0]):
+        if not is_open[k]:
+            continue
+        jx = jump_points[j, 0]
+        jy = jump_points[j, 1]
+        j += 1
+        for end in range(2):
+            c = stretches[k, end]
+            ex = line[c, 0]
+            ey = line[c, 1]
+            if max(abs(ex - jx), abs(ey - jy)) <= 2:
+                continue                      # a neighbourhood move already joins them
+            if segment_is_free(blocked, ex, ey, jx, jy):
+                out[m, 0] = ex
+                out[m, 1] = ey
+                out[m, 2] = jx
+                out[m, 3] = jy
+                m += 1
+    return out[:m].copy()
+
+
+def jump_links(blocked: np.ndarray, selection: JumpPointSelection) -> np.ndarray:
+    """The jump links of a selection, ``(L, 4)`` int ``(x0, y0, x1, y1)``: for each open stretch of
+    S→G, its first and last free cell each joined to the stretch's jump point, where the straight
+    segment passes ``segment_is_free`` and the two are more than a neighbourhood move apart.
+    Undirected: the validity rule is symmetric. Compiled."""
+    return _links(blocked, selection.line, selection.stretches, selection.open, selection.jump_points)

@@ -1,0 +1,126 @@
+"""Parameter sweep of BJA*'s fast mode with a held-out check (how its defaults were chosen).
+
+The 50 longest scenarios of every Moving AI map in ``data/movingai`` are split by rank: the even
+ranks (0, 2, 4, …) are the *tuning* half, the odd ranks the *held-out* half. Every configuration
+of the grid below runs on both halves and records, per map and half, the median nodes expanded
+÷ our A*'s (the same scenarios) and the median length ÷ the Moving AI octile optimum. A
+configuration is *feasible* when its median length is at most the optimum on every map of the
+tuning half; feasible ones are ranked by the largest node ratio over the maps of issue 2's
+halving goal (street, game, room), and the best is then reported on the held-out half. Node
+counts and lengths do not depend on the machine's load, so no timing is done here (time per node
+is measured by ``benchmarks/planning.py``).
+
+    python benchmarks/bja_star_sweep.py                      # the grid below
+    python benchmarks/bja_star_sweep.py --grid '{"weight": [1.1, 1.2], "beta": [0, 0.1]}'
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from planners import GridMap, load_scenarios  # noqa: E402
+from planners.api import get_planner  # noqa: E402
+
+from benchmarks.planning import HALVING_FAMILIES, longest, map_suite  # noqa: E402
+
+RESULTS = ROOT / "benchmarks" / "results" / "bja_star_sweep.json"
+#: the default grid: the fast mode's numeric levers (weight, penalty β, band ε, cap d_cap)
+GRID: dict[str, list[Any]] = {
+    "weight": [1.05, 1.1, 1.15, 1.2, 1.3],
+    "beta": [0.0, 0.1, 0.3, 1.0],
+    "epsilon": [1.0, 2.0, 3.0],
+}
+
+
+def configurations(grid: dict[str, list[Any]]) -> list[dict[str, Any]]:
+    """Every combination of the grid's values (invalid ones, d_cap < epsilon, left out)."""
+    keys = sorted(grid)
+    out = []
+    for values in itertools.product(*(grid[k] for k in keys)):
+        opt = dict(zip(keys, values, strict=True))
+        if opt.get("d_cap", 6.0) < opt.get("epsilon", 2.0):
+            continue
+        out.append(opt)
+    return out
+
+
+def load_suite(per_map: int) -> list[dict[str, Any]]:
+    """Per map: the grid, its longest scenarios split into the two halves, and A*'s node counts."""
+    astar = get_planner("astar")
+    suite = []
+    for family, map_path, scen_path in map_suite():
+        grid = GridMap.from_movingai(map_path)
+        chosen = longest(load_scenarios(scen_path), per_map)
+        suite.append({"family": family, "map": map_path.stem, "grid": grid,
+                      "halves": {"tune": chosen[0::2], "held_out": chosen[1::2]},
+                      "astar": {h: [astar(grid, s.start, s.goal).expanded for s in sc]
+                                for h, sc in (("tune", chosen[0::2]), ("held_out", chosen[1::2]))}})
+    return suite
+
+
+def evaluate(suite: list[dict[str, Any]], options: dict[str, Any], half: str) -> dict[str, Any]:
+    """Median nodes ÷ A*'s median nodes, and the median/max length ratio, per map on one half."""
+    bja = get_planner("bja_star")
+    maps = {}
+    for m in suite:
+        nodes, lengths = [], []
+        for sc in m["halves"][half]:
+            r = bja(m["grid"], sc.start, sc.goal, **options)
+            if not r.success:
+                raise RuntimeError(f"{m['map']}: bja_star {options} failed on {sc.start}->{sc.goal}")
+            nodes.append(r.expanded)
+            lengths.append(r.length / sc.optimal_length if sc.optimal_length > 0 else 1.0)
+        # the goal's measure: the ratio of the medians
+        maps[m["map"]] = {"family": m["family"],
+                          "nodes_vs_astar": statistics.median(nodes) / statistics.median(m["astar"][half]),
+                          "length": statistics.median(lengths), "max_length": max(lengths)}
+    halving = [v["nodes_vs_astar"] for v in maps.values() if v["family"] in HALVING_FAMILIES]
+    return {"options": options, "half": half, "maps": maps,
+            "feasible": all(v["length"] <= 1.0 for v in maps.values()),
+            "worst_halving_nodes": max(halving), "worst_length": max(v["length"] for v in maps.values())}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--grid", type=json.loads, default=GRID, help="JSON {option: [values]}")
+    ap.add_argument("--fixed", type=json.loads, default={}, help="JSON options added to every configuration")
+    ap.add_argument("--per-map", type=int, default=50)
+    ap.add_argument("--output", type=Path, default=RESULTS)
+    args = ap.parse_args(argv)
+    suite = load_suite(args.per_map)
+    t0 = time.perf_counter()
+    rows = []
+    for opt in configurations(args.grid):
+        row = evaluate(suite, {**args.fixed, **opt}, "tune")
+        rows.append(row)
+        print(f"{json.dumps(row['options']):70s} feasible={row['feasible']!s:5s} "
+              f"worst halving nodes={row['worst_halving_nodes']:.3f} worst length={row['worst_length']:.4f}",
+              file=sys.stderr)
+    feasible = sorted((r for r in rows if r["feasible"]), key=lambda r: r["worst_halving_nodes"])
+    best = feasible[0] if feasible else min(rows, key=lambda r: r["worst_length"])
+    held = evaluate(suite, best["options"], "held_out")
+    doc = {"grid": args.grid, "fixed": args.fixed, "per_map": args.per_map, "seconds": time.perf_counter() - t0,
+           "best": best, "best_held_out": held, "rows": rows}
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    args.output.write_text(json.dumps(doc, indent=1))
+    print(f"best on the tuning half: {json.dumps(best['options'])}")
+    for name, v in best["maps"].items():
+        h = held["maps"][name]
+        print(f"  {name:22s} tune: nodes {v['nodes_vs_astar']:.3f} length {v['length']:.4f}   "
+              f"held out: nodes {h['nodes_vs_astar']:.3f} length {h['length']:.4f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
