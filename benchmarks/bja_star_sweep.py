@@ -29,10 +29,9 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from benchmarks.planning import HALVING_FAMILIES, longest, map_suite  # noqa: E402
 from planners import GridMap, load_scenarios  # noqa: E402
 from planners.api import get_planner  # noqa: E402
-
-from benchmarks.planning import HALVING_FAMILIES, longest, map_suite  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results" / "bja_star_sweep.json"
 #: the default grid: the fast mode's numeric levers (weight, penalty β, band ε, cap d_cap)
@@ -110,8 +109,8 @@ def main(argv: list[str] | None = None) -> int:
     feasible = sorted((r for r in rows if r["feasible"]), key=lambda r: r["worst_halving_nodes"])
     best = feasible[0] if feasible else min(rows, key=lambda r: r["worst_length"])
     held = evaluate(suite, best["options"], "held_out")
-    doc = {"grid": args.grid, "fixed": args.fixed, "per_map": args.per_map, "seconds": time.perf_counter() - t0,
-           "best": best, "best_held_out": held, "rows": rows}
+    doc = {"grid": args.grid, "fixed": args.fixed, "per_map": args.per_map,
+           "seconds": time.perf_counter() - t0, "best": best, "best_held_out": held, "rows": rows}
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps(doc, indent=1))
     print(f"best on the tuning half: {json.dumps(best['options'])}")

@@ -151,8 +151,8 @@ def test_fast_mode_complete_valid_and_never_below_the_optimum(oracle_cases, name
         links = r.info.get("jump_links", np.empty((0, 4), np.int64))
         assert (name == "bja_star_2") == ("jump_links" not in r.info)
         w = blocked.shape[1]
-        best = dist if len(links) == 0 else float(
-            dijkstra(with_links(oracle_graph(blocked, nbh), links, w), indices=s[1] * w + s[0])[g[1] * w + g[0]])
+        graph = with_links(oracle_graph(blocked, nbh), links, w)
+        best = dist if len(links) == 0 else float(dijkstra(graph, indices=s[1] * w + s[0])[g[1] * w + g[0]])
         assert best <= dist + 1e-9
         assert r.length >= best - 1e-9, (name, s, g)
 

@@ -45,7 +45,6 @@ from __future__ import annotations
 
 import time
 import weakref
-from bisect import bisect_right
 from typing import Any
 
 import numpy as np
@@ -582,21 +581,52 @@ def _progress(cells, start: tuple[int, int], goal: tuple[int, int]) -> list[floa
     return [((x - start[0]) * dx + (y - start[1]) * dy) / l2 for x, y in cells]
 
 
-def _intervals(s: tuple[int, int], g: tuple[int, int], jumps: list[tuple[int, int]],
-               selection: JumpPointSelection | None, epsilon: float):
+@njit(cache=True)
+def _intervals(sx: int, sy: int, gx: int, gy: int, jumps: np.ndarray, flanks: np.ndarray, d1: np.ndarray,
+               epsilon: float):
     """The piecewise intervals (S, J1, …, Jk, G): end points, their progress t on S→G, and each
     interval's safety band: ε widened by half the longest blocked run (d1) the line crosses inside
     the interval, so the detour around an obstacle on the line is not penalised while the open
-    stretches keep the tight band ε."""
-    pts = [s] + [j for j in jumps if j != s and j != g] + [g]
-    ivt = _progress(pts, s, g)
-    iveps = [epsilon] * (len(pts) - 1)
-    if selection is not None and len(selection.runs):
-        mids = [((a[0] + b[0]) / 2, (a[1] + b[1]) / 2) for a, b in selection.flanks.tolist()]
-        for t, d1 in zip(_progress(mids, s, g), selection.d1.tolist(), strict=True):
-            i = min(max(bisect_right(ivt, t) - 1, 0), len(iveps) - 1)   # the run's interval
-            iveps[i] = max(iveps[i], epsilon + 0.5 * d1)
-    return np.array(pts, np.float64), np.array(ivt, np.float64), np.array(iveps, np.float64)
+    stretches keep the tight band ε. Compiled (a query pays one call)."""
+    k = jumps.shape[0]
+    pts = np.empty((k + 2, 2), np.float64)
+    m = 0
+    pts[0, 0] = sx
+    pts[0, 1] = sy
+    m = 1
+    for i in range(k):
+        x = jumps[i, 0]
+        y = jumps[i, 1]
+        if (x == sx and y == sy) or (x == gx and y == gy):
+            continue
+        pts[m, 0] = x
+        pts[m, 1] = y
+        m += 1
+    pts[m, 0] = gx
+    pts[m, 1] = gy
+    m += 1
+    dx = float(gx - sx)
+    dy = float(gy - sy)
+    l2 = dx * dx + dy * dy
+    inv = 1.0 / l2 if l2 > 0.0 else 0.0
+    ivt = np.empty(m, np.float64)
+    for i in range(m):
+        ivt[i] = ((pts[i, 0] - sx) * dx + (pts[i, 1] - sy) * dy) * inv
+    iveps = np.full(m - 1, epsilon)
+    for r in range(d1.shape[0]):
+        mx = 0.5 * (flanks[r, 0, 0] + flanks[r, 1, 0])
+        my = 0.5 * (flanks[r, 0, 1] + flanks[r, 1, 1])
+        t = ((mx - sx) * dx + (my - sy) * dy) * inv
+        i = 0                                   # the run's interval: last i with ivt[i] <= t
+        while i + 1 < m - 1 and ivt[i + 1] <= t:
+            i += 1
+        iveps[i] = max(iveps[i], epsilon + 0.5 * d1[r])
+    return pts[:m].copy(), ivt, iveps
+
+
+_NO_JUMPS = np.empty((0, 2), np.int64)
+_NO_FLANKS = np.empty((0, 2, 2), np.int64)
+_NO_D1 = np.empty(0, np.float64)
 
 
 # ----------------------------------------------------------------------------- public API
@@ -738,15 +768,13 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     blocked = grid.blocked
     # §2.1.2 jump points and §2.1.3 meeting node (computed in both modes so they can be plotted)
     selection: JumpPointSelection | None = None
-    jumps: list[tuple[int, int]] = []
     if opt["jump_points"]:
         selection = select_jump_points(blocked, s, g, int(opt["jump_threshold"]))
-        jumps = [(x, y) for x, y in selection.jump_points.tolist()]
     meeting: MeetingNode | None = None
     if bidirectional:
         meeting = find_meeting_node(blocked, s, g, int(opt["meeting_step"]))
     info: dict[str, Any] = {
-        "mode": opt["mode"], "jump_points": np.array(jumps, np.int64).reshape(-1, 2),
+        "mode": opt["mode"], "jump_points": _NO_JUMPS if selection is None else selection.jump_points,
         "meeting_node": meeting.cell if meeting else None, "jump_selection": selection,
         "meeting": meeting, "heuristic": hname, "beta": beta, "epsilon": float(opt["epsilon"]),
         "d_cap": float(opt["d_cap"]), "neighbourhood": nbh, "bidirectional": bidirectional,
@@ -758,7 +786,9 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     # §2.1.4 the base heuristic H leads each side to its target through the meeting node
     rows, (fpts, bpts) = _guidance(s, g, meeting.cell if bidirectional and not exact else None, kind)
     # ... and the piecewise intervals (S, J1, ..., Jk, G) carry the penalty term, each with its band
-    iv, ivt, iveps = _intervals(s, g, jumps, selection, float(opt["epsilon"]))
+    jp, flanks, d1 = (_NO_JUMPS, _NO_FLANKS, _NO_D1) if selection is None else (
+        selection.jump_points, selection.flanks, selection.d1)
+    iv, ivt, iveps = _intervals(s[0], s[1], g[0], g[1], jp, flanks, d1, float(opt["epsilon"]))
     info["intervals"] = {"points": iv.astype(np.int64), "epsilon": iveps,
                          "heuristic_forward": np.array(fpts, np.int64)}
     if bidirectional:

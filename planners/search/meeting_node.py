@@ -65,9 +65,9 @@ def find_meeting_node(blocked: np.ndarray, start: tuple[int, int], goal: tuple[i
     mx, my = 0.5 * (sx + gx), 0.5 * (sy + gy)
     h, w = blocked.shape
     # Fig. 4a: the cell(s) containing the midpoint (two or four when it lies on a cell border).
-    xs = range(int(np.floor(mx)), int(np.ceil(mx)) + 1)
-    ys = range(int(np.floor(my)), int(np.ceil(my)) + 1)
-    free = [(x, y) for y in ys for x in xs if not blocked[y, x]]
+    xs = range(math.floor(mx), math.ceil(mx) + 1)
+    ys = range(math.floor(my), math.ceil(my) + 1)
+    free = [(x, y) for y in ys for x in xs if not blocked.item(y, x)]
     if free:
         # (the common case, in plain Python: the same order as the lexsort below)
         best = min(free, key=lambda c: (abs(c[0] - sx) + abs(c[1] - sy) + abs(c[0] - gx) + abs(c[1] - gy),
