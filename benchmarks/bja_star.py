@@ -79,8 +79,11 @@ def run_map(name: str, count: int, configs: dict, extra: dict, repeat: int = 3) 
         for _ in range(repeat):
             for label, (method, opts) in configs.items():
                 over = {} if len(opts) else extra.get(method, {})   # overrides: the default rows only
+                t1 = time.perf_counter()
                 r = plan(grid, sc.start, sc.goal, method=method, **opts, **over)
-                best[label][i] = min(best[label][i], r.time_s)
+                # the whole plan() call for every row (result.time_s spans different parts of
+                # different planners: A*'s its search, BJA*'s also its set-up and records)
+                best[label][i] = min(best[label][i], time.perf_counter() - t1)
                 first[label][i] = first[label][i] or r
             if rival is not None:
                 rival_best[i] = min(rival_best[i], rival(sc))
