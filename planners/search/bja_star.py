@@ -56,7 +56,7 @@ from planners.grid import GridMap
 from planners.result import PlanResult
 from planners.search._heap import heap4_new
 from planners.search.astar import trace_path
-from planners.search.jump_points import JumpPointSelection, jump_links, select_jump_points
+from planners.search.jump_points import JumpPointSelection, jump_link_table, select_jump_points
 from planners.search.meeting_node import MeetingNode, find_meeting_node
 from planners.search.neighbourhoods import MOVES_8, MOVES_24, move_costs
 from planners.search.workspace import PAD, SearchSide, Workspace, workspace
@@ -457,29 +457,6 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
     return best, expanded, generated, meet_u, meet_v
 
 
-@njit(cache=True)
-def _link_table(cells: np.ndarray, wp: int, pad: int) -> tuple:
-    """Jump links ``(x0, y0, x1, y1)`` → the kernel's table: both directions of each as
-    ``(source, target)`` padded flat cells sorted by source, and their Euclidean lengths."""
-    m = cells.shape[0]
-    flat = np.empty((2 * m, 2), np.int64)
-    for i in range(m):
-        a = (cells[i, 1] + pad) * wp + cells[i, 0] + pad
-        b = (cells[i, 3] + pad) * wp + cells[i, 2] + pad
-        flat[2 * i, 0] = a
-        flat[2 * i, 1] = b
-        flat[2 * i + 1, 0] = b
-        flat[2 * i + 1, 1] = a
-    order = np.argsort(flat[:, 0], kind="mergesort")
-    links = flat[order]
-    cost = np.empty(2 * m, np.float64)
-    for i in range(2 * m):
-        u = links[i, 0]
-        v = links[i, 1]
-        cost[i] = np.hypot(float(v % wp - u % wp), float(v // wp - u // wp))
-    return links, cost
-
-
 _NO_LINKS = (np.empty((0, 2), np.int64), np.empty(0, np.float64))
 
 
@@ -808,10 +785,7 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     # optimal for the neighbourhood alone)
     links, link_cost = _NO_LINKS
     if selection is not None and opt["jump_links"] and not exact:
-        cells = jump_links(blocked, selection)
-        info["jump_links"] = cells
-        if len(cells):
-            links, link_cost = _link_table(cells, ws.wp, PAD)
+        info["jump_links"], links, link_cost = jump_link_table(blocked, selection, ws.wp, PAD)
     with ws.lock:
         buf = state.buffers
         gen = buf.next_gen()

@@ -18,7 +18,7 @@ points split S→G into the piecewise intervals (S, J1, …, Jk, G) of the piece
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -26,9 +26,9 @@ from numba import njit
 from planners.geometry import _supercover, segment_is_free, supercover
 
 
-@dataclass(frozen=True)
-class JumpPointSelection:
-    """Everything §2.1.2 computes, kept so it can be plotted and tested (all numpy arrays).
+class JumpPointSelection(NamedTuple):
+    """Everything §2.1.2 computes, kept so it can be plotted and tested (all numpy arrays; a named
+    tuple because a query builds one: a frozen dataclass cost a few microseconds more).
 
     ``line`` holds the supercover cells of S→G ordered from S to G; ``runs`` the ``(first, last)``
     index pairs (into ``line``) of each blocked run; ``flanks`` the free cells before/after each run
@@ -157,6 +157,14 @@ def _select(blocked: np.ndarray, line: np.ndarray, threshold: float):
     return runs, flanks, d1, d2, d3, stretches, spans, is_open, jump_points
 
 
+@njit(cache=True)
+def _select_line(blocked: np.ndarray, sx: int, sy: int, gx: int, gy: int, threshold: float):
+    """:func:`_line_cells` and :func:`_select` in one compiled call (one dispatch per query)."""
+    line = _line_cells(sx, sy, gx, gy)
+    runs, flanks, d1, d2, d3, stretches, spans, is_open, jump_points = _select(blocked, line, threshold)
+    return line, runs, flanks, d1, d2, d3, stretches, spans, is_open, jump_points
+
+
 def select_jump_points(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
                        threshold: int = 3) -> JumpPointSelection:
     """Select the jump points of S→G on the occupancy grid ``blocked`` (``[y, x]``, True = blocked).
@@ -171,9 +179,13 @@ def select_jump_points(blocked: np.ndarray, start: tuple[int, int], goal: tuple[
     for x, y in (start, goal):           # the line's cells lie in the box spanned by S and G
         if not (0 <= x < w and 0 <= y < h):
             raise ValueError(f"the line from {tuple(start)} to {tuple(goal)} leaves the {w}x{h} map")
-    line = line_cells(start, goal)
-    runs, flanks, d1, d2, d3, stretches, spans, is_open, jump_points = _select(
-        blocked, line, float(threshold))
+    if max(abs(goal[0] - start[0]), abs(goal[1] - start[1])) > 20_000:
+        line = line_cells(start, goal)
+        out = _select(blocked, line, float(threshold))
+    else:
+        line, *out = _select_line(blocked, int(start[0]), int(start[1]), int(goal[0]), int(goal[1]),
+                                  float(threshold))
+    runs, flanks, d1, d2, d3, stretches, spans, is_open, jump_points = out
     return JumpPointSelection(line, runs, flanks, d1, float(d2), float(d3), stretches, spans, is_open,
                               jump_points)
 
@@ -203,6 +215,46 @@ def _links(blocked: np.ndarray, line: np.ndarray, stretches: np.ndarray, is_open
                 out[m, 3] = jy
                 m += 1
     return out[:m].copy()
+
+
+@njit(cache=True)
+def _link_table(cells: np.ndarray, wp: int, pad: int) -> tuple:
+    """Jump links ``(x0, y0, x1, y1)`` → a search's table on a padded flat grid (row stride ``wp``,
+    ``pad`` cells of padding): both directions of each link as ``(source, target)`` flat cells,
+    sorted by source, and their Euclidean lengths."""
+    m = cells.shape[0]
+    flat = np.empty((2 * m, 2), np.int64)
+    for i in range(m):
+        a = (cells[i, 1] + pad) * wp + cells[i, 0] + pad
+        b = (cells[i, 3] + pad) * wp + cells[i, 2] + pad
+        flat[2 * i, 0] = a
+        flat[2 * i, 1] = b
+        flat[2 * i + 1, 0] = b
+        flat[2 * i + 1, 1] = a
+    order = np.argsort(flat[:, 0], kind="mergesort")
+    table = flat[order]
+    cost = np.empty(2 * m, np.float64)
+    for i in range(2 * m):
+        u = table[i, 0]
+        v = table[i, 1]
+        cost[i] = np.hypot(float(v % wp - u % wp), float(v // wp - u // wp))
+    return table, cost
+
+
+@njit(cache=True)
+def _links_and_table(blocked: np.ndarray, line: np.ndarray, stretches: np.ndarray, is_open: np.ndarray,
+                     jump_points: np.ndarray, wp: int, pad: int) -> tuple:
+    cells = _links(blocked, line, stretches, is_open, jump_points)
+    table, cost = _link_table(cells, wp, pad)
+    return cells, table, cost
+
+
+def jump_link_table(blocked: np.ndarray, selection: JumpPointSelection, wp: int,
+                    pad: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`jump_links` and, for a search on a padded flat grid, the directed table of
+    :func:`_link_table`: ``(links (L, 4), table (2L, 2), lengths (2L,))`` in one compiled call."""
+    return _links_and_table(blocked, selection.line, selection.stretches, selection.open,
+                            selection.jump_points, wp, pad)
 
 
 def jump_links(blocked: np.ndarray, selection: JumpPointSelection) -> np.ndarray:
