@@ -62,6 +62,24 @@ def _pyastar(grid: GridMap):
     return run
 
 
+def _fixed_cost(grid: GridMap, start: tuple[int, int], method: str, opts: dict, runs: int = 30) -> float:
+    """A planner's fixed cost per query: its fastest ``plan()`` call from ``start`` to a free
+    neighbour (a query of one or two expansions), seconds."""
+    x, y = start
+    for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (-1, -1), (1, -1), (-1, 1)):
+        if grid.in_bounds((x + dx, y + dy)) and not grid.blocked[y + dy, x + dx]:
+            goal = (x + dx, y + dy)
+            break
+    else:
+        return float("nan")
+    best = np.inf
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        plan(grid, start, goal, method=method, **opts)
+        best = min(best, time.perf_counter() - t0)
+    return float(best)
+
+
 def run_map(name: str, count: int, configs: dict, extra: dict, repeat: int = 3) -> dict:
     grid = GridMap.from_movingai(ROOT / "data" / "movingai" / f"{name}.map")
     scen = longest(ROOT / "data" / "movingai" / f"{name}.map.scen", count)
@@ -87,6 +105,8 @@ def run_map(name: str, count: int, configs: dict, extra: dict, repeat: int = 3) 
                 first[label][i] = first[label][i] or r
             if rival is not None:
                 rival_best[i] = min(rival_best[i], rival(sc))
+    fixed = {label: _fixed_cost(grid, scen[0].start, method, opts if len(opts) else extra.get(method, {}))
+             for label, (method, opts) in configs.items()}
     for label in configs:
         times, nodes, ratio, turns, fails = [], [], [], [], 0
         for i, sc in enumerate(scen):
@@ -98,7 +118,9 @@ def run_map(name: str, count: int, configs: dict, extra: dict, repeat: int = 3) 
             nodes.append(r.expanded)
             ratio.append(r.length / sc.optimal_length)
             turns.append(r.turns)
+        per_node = [(t - fixed[label]) / e for t, e in zip(times, nodes, strict=True) if e > 0]
         out[label] = {"median_ms": 1e3 * float(np.median(times)), "median_expanded": float(np.median(nodes)),
+                      "fixed_us": 1e6 * fixed[label], "ns_per_expansion": 1e9 * float(np.median(per_node)),
                       "median_length_ratio": float(np.median(ratio)),
                       "max_length_ratio": float(np.max(ratio)),
                       "median_turns": float(np.median(turns)), "failures": fails}
@@ -109,16 +131,19 @@ def run_map(name: str, count: int, configs: dict, extra: dict, repeat: int = 3) 
 
 def table(results: list[dict]) -> str:
     labels = [k for k in CONFIGS]
-    lines = ["| map | planner | median ms | median expanded | length / optimum (median, max) | turns |",
-             "|---|---|---:|---:|---|---:|"]
+    lines = ["| map | planner | median ms | median expanded | fixed µs | ns / expansion "
+             "| length / optimum (median, max) | turns |",
+             "|---|---|---:|---:|---:|---:|---|---:|"]
     for res in results:
         for lab in labels:
             r = res[lab]
             lines.append(f"| {res['map']} | {lab} | {r['median_ms']:.2f} | {r['median_expanded']:.0f} | "
+                         f"{r['fixed_us']:.1f} | {r['ns_per_expansion']:.0f} | "
                          f"{r['median_length_ratio']:.4f}, {r['max_length_ratio']:.4f} | "
                          f"{r['median_turns']:.0f} |")
         if "pyastar2d" in res:
-            lines.append(f"| {res['map']} | pyastar2d (C++) | {res['pyastar2d']['median_ms']:.2f} | | | |")
+            ms = res["pyastar2d"]["median_ms"]
+            lines.append(f"| {res['map']} | pyastar2d (C++) | {ms:.2f} | | | | | |")
     return "\n".join(lines)
 
 

@@ -10,7 +10,7 @@ halving goal (street, game, room), and the best is then reported on the held-out
 counts and lengths do not depend on the machine's load, so no timing is done here (time per node
 is measured by ``benchmarks/planning.py``).
 
-    python benchmarks/bja_star_sweep.py                      # the grid below
+    python benchmarks/bja_star_sweep.py                      # the grid below (about 11 minutes)
     python benchmarks/bja_star_sweep.py --grid '{"weight": [1.1, 1.2], "beta": [0, 0.1]}'
 """
 
@@ -36,10 +36,15 @@ from planners.api import get_planner  # noqa: E402
 RESULTS = ROOT / "benchmarks" / "results" / "bja_star_sweep.json"
 #: the default grid: the fast mode's numeric levers (weight, penalty β, band ε, cap d_cap)
 GRID: dict[str, list[Any]] = {
-    "weight": [1.05, 1.1, 1.15, 1.2, 1.3],
-    "beta": [0.0, 0.1, 0.3, 1.0],
-    "epsilon": [1.0, 2.0, 3.0],
+    "weight": [1.08, 1.1, 1.12],
+    "beta": [0.02, 0.05, 0.1, 0.2],
+    "epsilon": [2.0, 4.0, 6.0],
+    "d_cap": [6.0, 8.0, 10.0],
 }
+#: the coarser sweeps run before it (README "BJA*"), each with ``--grid`` and ``--output``:
+#: ``bja_star_sweep_alternation.json`` {"weight": [1.1, 1.15, 1.2, 1.3], "beta": [0, 0.1, 0.3],
+#: "epsilon": [2, 3], "alternation": ["strict", "cardinality"]} and ``bja_star_sweep_dense.json``
+#: {"weight": [1.2, 1.3, 1.5, 2], "dense_weight": [1, 1.05, 1.1], "beta": [0, 0.1]}
 
 
 def configurations(grid: dict[str, list[Any]]) -> list[dict[str, Any]]:

@@ -9,7 +9,9 @@ Read top to bottom like the paper:
    cell with vectorised numpy (:func:`move_masks`): the search then tests one bit per move.
 2. **Jump points (§2.1.2)** on the line S→G (:mod:`planners.search.jump_points`) split it into the
    piecewise intervals (S, J1, …, Jk, G); each interval's safety band widens with the obstacles
-   (d1) the line crosses inside it.
+   (d1) the line crosses inside it. In the fast mode the *jump links* — straight, legal steps from
+   each open stretch's ends to its jump point — are relaxed like moves ("skipping meaningless
+   intermediate nodes"), so the search crosses an open stretch of S→G in one step.
 3. **Meeting node (§2.1.3)** M, the free cell nearest the midpoint of S→G
    (:mod:`planners.search.meeting_node`). The forward search runs from S, the backward search
    from G, alternating one expansion each; they meet when a node closed on one side is reached by
@@ -62,8 +64,10 @@ from planners.search.neighbourhoods import MOVES_8, MOVES_24, move_costs
 from planners.search.workspace import PAD, SearchSide, Workspace, workspace
 
 # ----------------------------------------------------------------------------- options
-#: Penalty factor β of Eq. 5 (chosen by measurement, see README "BJA*").
-DEFAULT_BETA = 0.1
+#: Penalty factor β of Eq. 5: with ``weight``, ``epsilon`` and ``d_cap`` the configuration with the
+#: fewest nodes whose median length stays at most the octile optimum on every Moving AI map of the
+#: tuning half of ``benchmarks/bja_star_sweep.py`` (README "BJA*").
+DEFAULT_BETA = 0.02
 #: Safety band ε of Eq. 5 in cells: no penalty while the node is within ε of its interval's segment.
 DEFAULT_EPSILON = 2.0
 #: The penalty stops growing beyond this distance (cells), keeping C_i bounded.
@@ -697,9 +701,13 @@ def bja_star(grid: GridMap | np.ndarray, start: tuple[int, int], goal: tuple[int
     * ``alternation="strict"`` — one expansion per side in turn, or ``"cardinality"`` (the side
       with the smaller open list expands);
     * ``double_moves=True`` — ``False`` drops the moves (±2, 0), (0, ±2), (±2, ±2), which two inner
-      moves replace at the same cost (same optimum, cheaper expansions, more of them).
+      moves replace at the same cost (same optimum, cheaper expansions, more of them);
+    * ``jump_links=True`` — in the fast mode with jump points, relax the jump links (straight legal
+      steps from each open stretch's ends to its jump point, §2.1.2) like moves; the exact mode
+      never does (it is optimal for the neighbourhood alone).
 
-    ``result.info`` holds ``jump_points`` (k×2), ``meeting_node``, ``intervals`` (``points`` S, J1…G
+    ``result.info`` holds ``jump_points`` (k×2), ``jump_links`` (L×4, fast mode),
+    ``meeting_node``, ``intervals`` (``points`` S, J1…G
     and their bands ``epsilon``; ``heuristic_forward``/``_backward`` the way-points of each side's
     H), ``cost``, ``meet`` (the joining link), ``mode`` and the full ``jump_selection`` /
     ``meeting`` records.
