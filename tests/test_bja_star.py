@@ -537,3 +537,29 @@ def test_jump_links_join_open_stretch_ends_to_their_jump_points_legally():
     assert seen >= 10
     with pytest.raises(ValueError, match="jump_links"):
         bja_star(GridMap.from_array(np.zeros((5, 5), bool)), (0, 0), (4, 4), jump_links="yes")
+
+
+def test_dominated_move_table_is_the_triangle_inequality():
+    """Each skipped move k of u (entered by kp) lands on the parent or on one move k2 of it, and
+    the byte look-ups give the same masks as the pairs."""
+    from planners.search.bja_star import _DOM_BYTES, _DOM_PAIRS, _DOM_PTR, _MOVE_AT
+
+    moves = MOVES_24.tolist()
+    rng = np.random.default_rng(5)
+    for kp, (px, py) in enumerate(moves):
+        pairs = _DOM_PAIRS[_DOM_PTR[kp]:_DOM_PTR[kp + 1]].tolist()
+        for k, k2 in pairs:
+            ex, ey = px + moves[k][0], py + moves[k][1]
+            if k2 < 0:
+                assert (ex, ey) == (0, 0)
+            else:
+                assert moves[k2] == [ex, ey] and _MOVE_AT[(ey + 2) * 5 + ex + 2] == k2
+                assert np.hypot(px, py) + np.hypot(*moves[k]) >= np.hypot(ex, ey) - 1e-12
+        for pbits in rng.integers(0, 2**24, 20).tolist():
+            want = 0
+            for k, k2 in pairs:
+                if k2 < 0 or pbits >> k2 & 1:
+                    want |= 1 << k
+            got = (_DOM_BYTES[kp, 0, pbits & 255] | _DOM_BYTES[kp, 1, pbits >> 8 & 255]
+                   | _DOM_BYTES[kp, 2, pbits >> 16 & 255] | _DOM_BYTES[kp, 3, 0])
+            assert int(got) == want

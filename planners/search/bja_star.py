@@ -124,6 +124,51 @@ DOUBLE_MOVES = np.uint32(sum(1 << k for k, (dx, dy) in enumerate(MOVES_24.tolist
                              if max(abs(dx), abs(dy)) == 2 and dx % 2 == 0 and dy % 2 == 0))
 
 
+def _dominance_table() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For a node u entered by move kp from its parent p (``u = p + move kp``): the moves k of u
+    whose target ``t = u + move k`` is p itself or one move k2 from p (``t = p + move k2``). Where
+    that move k2 is legal from p, relaxing u→t can never lower G(t): p, closed before u, offered t
+    ``G(p) + |k2|`` and ``G(u) + |k| = G(p) + |kp| + |k| >= G(p) + |k2|`` (triangle inequality). So
+    the search skips those moves. Returns ``(move_at, ptr, pairs)``: ``move_at[(dy + 2) * 5 + dx + 2]``
+    the index of move (dx, dy) (-1 for (0, 0)), and the (k, k2) pairs of kp at
+    ``pairs[ptr[kp]:ptr[kp + 1]]`` (k2 = -1: t is p)."""
+    move_at = np.full(25, -1, np.int64)
+    for k, (dx, dy) in enumerate(MOVES_24.tolist()):
+        move_at[(dy + 2) * 5 + dx + 2] = k
+    ptr, pairs = [0], []
+    for kx, ky in MOVES_24.tolist():
+        for k, (dx, dy) in enumerate(MOVES_24.tolist()):
+            ex, ey = kx + dx, ky + dy
+            if max(abs(ex), abs(ey)) <= 2:
+                pairs.append((k, int(move_at[(ey + 2) * 5 + ex + 2])))
+        ptr.append(len(pairs))
+    return move_at, np.array(ptr, np.int64), np.array(pairs, np.int64)
+
+
+_MOVE_AT, _DOM_PTR, _DOM_PAIRS = _dominance_table()
+
+
+def _dominance_bytes() -> np.ndarray:
+    """The dominated moves as byte look-ups: ``table[kp, j, b]`` = the moves of u (bit mask) made
+    redundant by the legal moves of p among bits ``8j … 8j + 7`` when those bits of p's mask are
+    ``b``; ``table[kp, 3, 0]`` the move back to p itself. Three look-ups per expansion then give
+    the whole mask instead of a loop over every pair."""
+    table = np.zeros((24, 4, 256), np.uint32)
+    for kp in range(24):
+        for k, k2 in _DOM_PAIRS[_DOM_PTR[kp]:_DOM_PTR[kp + 1]].tolist():
+            if k2 < 0:
+                table[kp, 3, 0] |= np.uint32(1 << k)
+                continue
+            j, bit = divmod(k2, 8)
+            for b in range(256):
+                if b >> bit & 1:
+                    table[kp, j, b] |= np.uint32(1 << k)
+    return table
+
+
+_DOM_BYTES = _dominance_bytes()
+
+
 def move_masks(blocked: np.ndarray, neighbourhood: int = 24) -> np.ndarray:
     """Per-cell legality bit masks, flat ``[y * w + x]`` (uint32): bit k set iff the move
     ``MOVES_24[k]`` from that cell is legal — the cell and every cell the move's segment touches are
@@ -347,6 +392,18 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
         uy = float(u // wp)
         met = False
         bits = masks[me + u]
+        # skip the moves dominated by the parent's own (see _dominance_table): they cannot lower G
+        p = par[me + u]
+        if p >= 0:
+            ex = sign * (u % wp - p % wp)
+            ey = sign * (u // wp - p // wp)
+            if -2 <= ex <= 2 and -2 <= ey <= 2:          # entered by a move (not a jump link)
+                kp = _MOVE_AT[(ey + 2) * 5 + ex + 2]
+                pbits = masks[me + p]
+                bits &= ~(_DOM_BYTES[kp, 0, pbits & np.uint32(255)]
+                          | _DOM_BYTES[kp, 1, (pbits >> np.uint32(8)) & np.uint32(255)]
+                          | _DOM_BYTES[kp, 2, (pbits >> np.uint32(16)) & np.uint32(255)]
+                          | _DOM_BYTES[kp, 3, 0])
         # the jump links leaving u (§2.1.2; sorted by source, so a binary search finds them)
         li = 0
         hi = nlinks
