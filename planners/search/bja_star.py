@@ -521,15 +521,20 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
 _NO_LINKS = (np.empty((0, 2), np.int64), np.empty(0, np.float64))
 
 
-def _join(ws: Workspace, par: np.ndarray, meet_u: int, meet_v: int, bidirectional: bool) -> np.ndarray:
-    """The path S … meet_u (forward parents), then meet_v … G (backward parents), as cells."""
-    head = trace_path(par[:ws.n], meet_u, ws.wp, PAD)
+@njit(cache=True)
+def _join(par: np.ndarray, n: int, meet_u: int, meet_v: int, bidirectional: bool, wp: int,
+          pad: int) -> np.ndarray:
+    """The path S … meet_u (forward parents ``par[:n]``), then meet_v … G (backward parents
+    ``par[n:]``), as ``(N, 2)`` cells. Compiled (one call a query)."""
+    head = trace_path(par[:n], meet_u, wp, pad)
     if not bidirectional:
         return head
-    tail = trace_path(par[ws.n:], meet_v, ws.wp, PAD)[::-1]        # meet_v first, G last
-    if meet_u == meet_v:
-        tail = tail[1:]
-    return np.concatenate([head, tail])
+    tail = trace_path(par[n:], meet_v, wp, pad)[::-1]        # meet_v first, G last
+    skip = 1 if meet_u == meet_v else 0
+    path = np.empty((head.shape[0] + tail.shape[0] - skip, 2), np.int64)
+    path[:head.shape[0]] = head
+    path[head.shape[0]:] = tail[skip:]
+    return path
 
 
 # ----------------------------------------------------------------------------- per-grid state
@@ -621,11 +626,13 @@ def _progress(cells, start: tuple[int, int], goal: tuple[int, int]) -> list[floa
 
 @njit(cache=True)
 def _intervals(sx: int, sy: int, gx: int, gy: int, jumps: np.ndarray, flanks: np.ndarray, d1: np.ndarray,
-               epsilon: float):
-    """The piecewise intervals (S, J1, …, Jk, G): end points, their progress t on S→G, and each
-    interval's safety band: ε widened by half the longest blocked run (d1) the line crosses inside
-    the interval, so the detour around an obstacle on the line is not penalised while the open
-    stretches keep the tight band ε. Compiled (a query pays one call)."""
+               epsilon: float, weight: float, dense_weight: float, pad: int):
+    """The piecewise intervals (S, J1, …, Jk, G): end points (cells, and shifted by ``pad`` for the
+    search's padded grid), their progress t on S→G, each interval's safety band — ε widened by half
+    the longest blocked run (d1) the line crosses inside the interval, so the detour around an
+    obstacle on the line is not penalised while the open stretches keep the tight band ε — and its
+    adaptive weight: ``weight`` where the interval's stretch of S→G is free, ``dense_weight`` where
+    the line crosses an obstacle inside it (its band was widened). Compiled (one call a query)."""
     k = jumps.shape[0]
     pts = np.empty((k + 2, 2), np.float64)
     m = 0
@@ -659,7 +666,16 @@ def _intervals(sx: int, sy: int, gx: int, gy: int, jumps: np.ndarray, flanks: np
         while i + 1 < m - 1 and ivt[i + 1] <= t:
             i += 1
         iveps[i] = max(iveps[i], epsilon + 0.5 * d1[r])
-    return pts[:m].copy(), ivt, iveps
+    cells = np.empty((m, 2), np.int64)
+    padded = np.empty((m, 2), np.float64)
+    for i in range(m):
+        for c in range(2):
+            cells[i, c] = int(pts[i, c])
+            padded[i, c] = pts[i, c] + pad
+    ivw = np.empty(m - 1, np.float64)
+    for i in range(m - 1):
+        ivw[i] = dense_weight if iveps[i] > epsilon else weight
+    return cells, padded, ivt, iveps, ivw
 
 
 _NO_JUMPS = np.empty((0, 2), np.int64)
@@ -830,8 +846,10 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     # ... and the piecewise intervals (S, J1, ..., Jk, G) carry the penalty term, each with its band
     jp, flanks, d1 = (_NO_JUMPS, _NO_FLANKS, _NO_D1) if selection is None else (
         selection.jump_points, selection.flanks, selection.d1)
-    iv, ivt, iveps = _intervals(s[0], s[1], g[0], g[1], jp, flanks, d1, float(opt["epsilon"]))
-    info["intervals"] = {"points": iv.astype(np.int64), "epsilon": iveps,
+    dense = weight if opt["dense_weight"] is None or exact else float(opt["dense_weight"])
+    points, iv, ivt, iveps, ivw = _intervals(s[0], s[1], g[0], g[1], jp, flanks, d1, float(opt["epsilon"]),
+                                             weight, dense, PAD)
+    info["intervals"] = {"points": points, "epsilon": iveps,
                          "heuristic_forward": np.array(fpts, np.int64)}
     if bidirectional:
         info["intervals"]["heuristic_backward"] = np.array(bpts, np.int64)
@@ -841,11 +859,6 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     ws = state.ws
     masks = state.masks(nbh, opt["double_moves"])
     ways = np.array(rows)
-    # the adaptive weights: `weight` where the interval's stretch of S→G is free, `dense_weight`
-    # where the line crosses an obstacle inside it (its band was widened)
-    dense = weight if opt["dense_weight"] is None or exact else float(opt["dense_weight"])
-    ivw = np.where(iveps > float(opt["epsilon"]), dense, weight)
-    iv += PAD
     # §2.1.2 the jump links along the open stretches of S→G (the fast mode's; the exact mode stays
     # optimal for the neighbourhood alone)
     links, link_cost = _NO_LINKS
@@ -861,7 +874,7 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
             float(opt["d_cap"]) - float(opt["epsilon"]),
             ALTERNATIONS.index(opt["alternation"]), links, link_cost, buf.g, buf.parent, buf.stamp,
             state.pos, state.h, gen, kf, nf, kb, nb)
-        path = _join(ws, buf.parent, meet_u, meet_v, bidirectional) if meet_u >= 0 else None
+        path = _join(buf.parent, ws.n, meet_u, meet_v, bidirectional, ws.wp, PAD) if meet_u >= 0 else None
     dt = time.perf_counter() - t0
     if path is None:
         return PlanResult.failure(f"no path from {s} to {g}: the goal is not reachable", method=name,

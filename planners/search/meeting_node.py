@@ -20,14 +20,14 @@ Euclidean distance to the midpoint and then by cell index.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
 
-@dataclass(frozen=True)
-class MeetingNode:
-    """The chosen meeting node and how it was found (for plots and tests).
+class MeetingNode(NamedTuple):
+    """The chosen meeting node and how it was found (for plots and tests; a named tuple because
+    every bidirectional query builds one).
 
     ``midpoint`` is the midpoint of S→G in cell coordinates (cell centres at integers);
     ``radius`` the radius of the last circle searched (0 when the midpoint's cell is free);
@@ -37,8 +37,8 @@ class MeetingNode:
     cell: tuple[int, int]
     midpoint: tuple[float, float]
     radius: float
-    radii: list[float] = field(default_factory=list)
-    candidates: np.ndarray = field(default_factory=lambda: np.empty((0, 2), np.int64))
+    radii: list[float]
+    candidates: np.ndarray
 
 
 def _free_within(blocked: np.ndarray, mx: float, my: float, r: float) -> np.ndarray:
