@@ -29,8 +29,12 @@ move leaves the padded map), both sides' ``g``/parent/stamp in one ``2n`` buffer
 switch is an index offset: swapping array variables per expansion cost numba a reference count
 each and doubled the time per node), the heuristic inline in the kernel with scalar way-points,
 indexed 4-ary open lists with decrease-key (a 24-neighbourhood node's cost improves often while it
-is open: lazy deletion popped ~1.7 stale entries per expansion; ~25 % of the time) and the
-generation stamps of ``workspace.py`` (nothing of size n is cleared per query).
+is open: lazy deletion popped ~1.7 stale entries per expansion; ~25 % of the time), ``H_i``
+computed once per node and side (about 60 % of the relaxations that improve a node are
+decrease-keys, which reuse it), the moves the parent's own legal moves dominate skipped with three
+byte look-ups (:func:`_dominance_table`: they can never lower a cost, so results are identical;
+8–14 % less time per expansion) and the generation stamps of ``workspace.py`` (nothing of size n
+is cleared per query).
 
 ``mode="fast"`` (the paper's behaviour, the default) stops at the first meeting. ``mode="exact"``
 orders both searches by admissible, consistent keys (no penalty, no way-points, no weight: the
