@@ -563,3 +563,15 @@ def test_dominated_move_table_is_the_triangle_inequality():
             got = (_DOM_BYTES[kp, 0, pbits & 255] | _DOM_BYTES[kp, 1, pbits >> 8 & 255]
                    | _DOM_BYTES[kp, 2, pbits >> 16 & 255] | _DOM_BYTES[kp, 3, 0])
             assert int(got) == want
+
+
+def test_sweep_grid_holds_valid_options():
+    """The parameter sweep leaves out invalid combinations, and its default grid holds valid options."""
+    import runpy
+    from pathlib import Path
+
+    sweep = runpy.run_path(str(Path(__file__).resolve().parents[1] / "benchmarks" / "bja_star_sweep.py"))
+    configs = sweep["configurations"]({"epsilon": [2.0, 8.0], "d_cap": [6.0, 10.0], "beta": [0.1]})
+    assert {"epsilon": 8.0, "d_cap": 6.0, "beta": 0.1} not in configs and len(configs) == 3
+    for opt in sweep["configurations"](sweep["GRID"]):
+        bja_star(GridMap.from_array(np.zeros((4, 4), bool)), (0, 0), (3, 3), **opt)   # all valid
