@@ -23,6 +23,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
 
 class MeetingNode(NamedTuple):
@@ -41,17 +42,22 @@ class MeetingNode(NamedTuple):
     candidates: np.ndarray
 
 
+@njit(cache=True)
 def _free_within(blocked: np.ndarray, mx: float, my: float, r: float) -> np.ndarray:
-    """Free cells (x, y) whose centre is within distance ``r`` of (mx, my)."""
+    """Free cells (x, y) whose centre is within distance ``r`` of (mx, my), row by row."""
     h, w = blocked.shape
-    x0, x1 = max(0, int(np.floor(mx - r))), min(w - 1, int(np.ceil(mx + r)))
-    y0, y1 = max(0, int(np.floor(my - r))), min(h - 1, int(np.ceil(my + r)))
-    if x0 > x1 or y0 > y1:
-        return np.empty((0, 2), np.int64)
-    ys, xs = np.mgrid[y0:y1 + 1, x0:x1 + 1]
-    near = (xs - mx) ** 2 + (ys - my) ** 2 <= r * r + 1e-9
-    ok = near & ~blocked[y0:y1 + 1, x0:x1 + 1]
-    return np.stack([xs[ok], ys[ok]], axis=1).astype(np.int64)
+    x0, x1 = max(0, int(math.floor(mx - r))), min(w - 1, int(math.ceil(mx + r)))
+    y0, y1 = max(0, int(math.floor(my - r))), min(h - 1, int(math.ceil(my + r)))
+    out = np.empty((max(0, x1 - x0 + 1) * max(0, y1 - y0 + 1), 2), np.int64)
+    n = 0
+    r2 = r * r + 1e-9
+    for y in range(y0, y1 + 1):
+        for x in range(x0, x1 + 1):
+            if not blocked[y, x] and (x - mx) ** 2 + (y - my) ** 2 <= r2:
+                out[n, 0] = x
+                out[n, 1] = y
+                n += 1
+    return out[:n]
 
 
 def find_meeting_node(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
@@ -73,32 +79,29 @@ def find_meeting_node(blocked: np.ndarray, start: tuple[int, int], goal: tuple[i
         best = min(free, key=lambda c: (abs(c[0] - sx) + abs(c[1] - sy) + abs(c[0] - gx) + abs(c[1] - gy),
                                         math.hypot(c[0] - mx, c[1] - my), c[1], c[0]))
         return MeetingNode((int(best[0]), int(best[1])), (mx, my), 0.0, [0.0], np.array(free, np.int64))
-    cand = np.empty((0, 2), np.int64)
     radii: list[float] = [0.0]
-    radius = 0.0
-    if len(cand) == 0:
-        # Fig. 4b(i)/(ii): circles of radius m, 2m, ... until one holds a free cell.
-        lo, hi = 0.0, float(step)
-        far = float(np.hypot(max(mx, w - 1 - mx), max(my, h - 1 - my)))
+    # Fig. 4b(i)/(ii): circles of radius m, 2m, ... until one holds a free cell.
+    lo, hi = 0.0, float(step)
+    far = math.hypot(max(mx, w - 1 - mx), max(my, h - 1 - my))
+    radii.append(hi)
+    while len(_free_within(blocked, mx, my, hi)) == 0:
+        if hi > far:
+            raise ValueError("the grid has no free cell")  # unreachable: S is free
+        lo, hi = hi, hi + step
         radii.append(hi)
-        while len(_free_within(blocked, mx, my, hi)) == 0:
-            if hi > far:
-                raise ValueError("the grid has no free cell")  # unreachable: S is free
-            lo, hi = hi, hi + step
-            radii.append(hi)
-        # The last step overshot by up to m: halve it (m/2, m/4, ...) until the circle is tight to
-        # one cell. Invariant: no free cell within lo, some within hi, hi - lo == s.
-        s = float(step)
-        while hi - lo > 1.0:
-            s /= 2.0
-            r = lo + s
-            radii.append(r)
-            if len(_free_within(blocked, mx, my, r)) > 0:
-                hi = r
-            else:
-                lo = r
-        cand = _free_within(blocked, mx, my, hi)
-        radius = hi
+    # The last step overshot by up to m: halve it (m/2, m/4, ...) until the circle is tight to
+    # one cell. Invariant: no free cell within lo, some within hi, hi - lo == s.
+    s = float(step)
+    while hi - lo > 1.0:
+        s /= 2.0
+        r = lo + s
+        radii.append(r)
+        if len(_free_within(blocked, mx, my, r)) > 0:
+            hi = r
+        else:
+            lo = r
+    cand = _free_within(blocked, mx, my, hi)
+    radius = hi
     # the smallest Manhattan "substitution value" |S−L|₁ + |L−G|₁ (Eq. 2), then nearest the midpoint
     subst = (np.abs(cand[:, 0] - sx) + np.abs(cand[:, 1] - sy)
              + np.abs(cand[:, 0] - gx) + np.abs(cand[:, 1] - gy))
