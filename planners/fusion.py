@@ -142,6 +142,15 @@ def _bilinear(arr: np.ndarray, res: float, x: float, y: float) -> float:
 
 
 @njit(cache=True)
+def _field_at(field: np.ndarray, res: float, x: float, y: float) -> float:
+    """Obstacle distance at ``(x, y)``: the interpolated field, but never more than the distance to
+    the map's border (negative outside), so no point is ever pushed off the map."""
+    h, w = field.shape
+    border = min(min(x, w * res - x), min(y, h * res - y))
+    return min(_bilinear(field, res, x, y), border)
+
+
+@njit(cache=True)
 def _relax(pts: np.ndarray, field: np.ndarray, gx: np.ndarray, gy: np.ndarray, res: float,
            clearance: float, iterations: int, push: float, smooth: float, max_step: float) -> None:
     n = pts.shape[0]
@@ -149,7 +158,7 @@ def _relax(pts: np.ndarray, field: np.ndarray, gx: np.ndarray, gy: np.ndarray, r
     for _ in range(iterations):
         for i in range(1, n - 1):
             x, y = pts[i, 0], pts[i, 1]
-            d = _bilinear(field, res, x, y)
+            d = _field_at(field, res, x, y)
             ax = _bilinear(gx, res, x, y)
             ay = _bilinear(gy, res, x, y)
             norm = max(np.hypot(ax, ay), 1e-9)
@@ -162,7 +171,7 @@ def _relax(pts: np.ndarray, field: np.ndarray, gx: np.ndarray, gy: np.ndarray, r
                 sy *= max_step / step
             cx = x + sx
             cy = y + sy
-            if _bilinear(field, res, cx, cy) >= min(d, clearance) - 1e-9:
+            if _field_at(field, res, cx, cy) >= min(d, clearance) - 1e-9:
                 new[i, 0] = cx
                 new[i, 1] = cy
             else:

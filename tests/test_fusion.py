@@ -85,6 +85,18 @@ def test_relaxation_never_brings_the_path_closer_to_obstacles():
     assert np.mean(np.minimum(after, 1.0)) > np.mean(np.minimum(before, 1.0))
 
 
+def test_relaxation_never_pushes_the_path_off_the_map():
+    # a wall one cell in from the map's right edge, the path in the strip between them: the band's
+    # push (away from the wall) points off the map, where the clamped field looked just as clear
+    blocked = np.zeros((30, 10), bool)
+    blocked[2:28, 8] = True
+    grid = GridMap(blocked, 1.0)
+    path = resample_polyline(np.array([[9.5, 0.5], [9.5, 29.5]]), 0.25)
+    relaxed = relax_path(grid, path, 1.5)
+    assert relaxed[:, 0].max() <= 10.0 and relaxed[:, 0].min() >= 0.0
+    assert relaxed[:, 1].min() >= 0.0 and relaxed[:, 1].max() <= 30.0
+
+
 def test_reset_before_step_is_required():
     with pytest.raises(ValueError, match="reset"):
         BJADWAPlanner(block_grid(), VEH).step(np.zeros(5))
