@@ -139,7 +139,11 @@ class ImprovedDWAConfig(DWAConfig):
     path beyond the rollout's end (Eq. 11). ``mover_margin_growth`` (m/s) widens the margin kept from
     a predicted mover by this much per second of prediction (its future is uncertain);
     ``rest_horizon`` (s): where a rollout's braking tail ends, the car must be able to stand that
-    long without a predicted mover reaching it (never stop in a mover's way). ``sigma_s`` is the
+    long without a predicted mover reaching it (never stop in a mover's way). ``yield_gap`` (m): a
+    mover that yields to the car (``MovingObstacles.yields``) and has it in its way is predicted to
+    stop this far before it (:func:`yield_stop_times`; 0.4 m is the env's IDM jam distance
+    ``traffic.idm_min_gap``), so the car neither flees from it nor
+    refuses to stand where it will be met. ``sigma_s`` is the
     perception range of Eq. 12 (m), ``theta_max``
     the heading deviation of Eq. 10 that scores 0 (rad). The adaptive σ of Eq. 13 is the weight
     shift with local density ρ (radius ``density_radius`` m, gain ``density_gain``):
@@ -158,6 +162,7 @@ class ImprovedDWAConfig(DWAConfig):
     mover_margin_growth: float = 0.03
     rest_horizon: float = 3.0
     predict_movers: bool = True
+    yield_gap: float = 0.4
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -170,7 +175,7 @@ class ImprovedDWAConfig(DWAConfig):
         for key in ("sigma_s", "theta_max", "density_radius", "lookahead"):
             if getattr(self, key) <= 0:
                 raise ValueError(f"ImprovedDWAConfig.{key} must be > 0, got {getattr(self, key)}")
-        for key in ("density_gain", "mover_margin_growth", "rest_horizon"):
+        for key in ("density_gain", "mover_margin_growth", "rest_horizon", "yield_gap"):
             if getattr(self, key) < 0:
                 raise ValueError(f"ImprovedDWAConfig.{key} must be >= 0, got {getattr(self, key)}")
 
@@ -682,23 +687,66 @@ def _disc_layout(movers: MovingObstacles) -> tuple[np.ndarray, np.ndarray]:
     return idx, np.where(rect[idx], -hl[idx] + seg * (2 * j + 1), 0.0)
 
 
+def yield_stop_times(movers: MovingObstacles | None, ego: np.ndarray | None,
+                     ego_half: tuple[float, float], gap: float) -> np.ndarray:
+    """When each mover that yields to the car (``movers.yields``) is predicted to stand still: ``(M,)``
+    seconds, ``inf`` for movers that do not yield or have the car out of their way.
+
+    The env's yielding rule, mirrored: a mover brakes for the car when the car's rectangle (``ego``
+    state, half length and width ``ego_half``) projected on the mover's heading lies ahead of it and
+    overlaps its path laterally; it then stops ``gap`` m before that projection. A patrolling mover
+    that reaches its line's end first turns back instead (and is not stopped).
+    """
+    if movers is None or len(movers) == 0 or ego is None or not movers.yields.any():
+        return np.full(0 if movers is None else len(movers), np.inf)
+    speed = np.hypot(*movers.velocities.T)
+    vx, vy = movers.velocities.T
+    head = np.where(speed > 1e-9, np.arctan2(vy, vx), movers.headings)
+    h = np.stack([np.cos(head), np.sin(head)], axis=1)
+    rel = np.asarray(ego[:2], dtype=np.float64) - movers.positions
+    along = np.sum(rel * h, axis=1)
+    lateral = np.abs(h[:, 0] * rel[:, 1] - h[:, 1] * rel[:, 0])
+    c = np.abs(np.cos(ego[2] - head))
+    sn = np.abs(np.sin(ego[2] - head))
+    e_lon = ego_half[0] * c + ego_half[1] * sn
+    e_lat = ego_half[0] * sn + ego_half[1] * c
+    rect = (movers.half_extents[:, 0] > 0) & (movers.half_extents[:, 1] > 0)
+    hl = np.where(rect, movers.half_extents[:, 0], movers.radii)
+    hw = np.where(rect, movers.half_extents[:, 1], movers.radii)
+    in_way = movers.yields & (speed > 1e-9) & (along > 0.0) & (lateral < hw + e_lat)
+    travel = np.maximum(along - hl - e_lon - gap, 0.0)            # to where it stands still
+    ends = movers.patrol_ends
+    patrol = np.all(np.isfinite(ends), axis=1)
+    if patrol.any():                                              # a line's end comes first: it turns
+        a, b = ends[:, 0:2], ends[:, 2:4]
+        end_ahead = np.where((np.sum((b - a) * h, axis=1) >= 0.0)[:, None], b, a)
+        to_end = np.sum((end_ahead - movers.positions) * h, axis=1)
+        in_way &= ~(patrol & (to_end < travel))
+    return np.where(in_way, travel / np.maximum(speed, 1e-9), np.inf)
+
+
 def predict_discs(movers: MovingObstacles | None, pos: np.ndarray, vel: np.ndarray,
-                  times: np.ndarray) -> np.ndarray:
+                  times: np.ndarray, stop_times: np.ndarray | None = None) -> np.ndarray:
     """Predicted positions ``(len(times), K, 2)`` of the discs ``pos``/``vel`` of :func:`mover_discs`.
 
     Constant velocity, except that a mover with a known patrol line (``movers.patrol_ends``) turns
     back at the line's ends: its centre's arc length along the line is folded into ``[0, L]`` (a
-    reflection, period ``2L``) and its discs follow the reversed heading.
+    reflection, period ``2L``) and its discs follow the reversed heading; and a mover with a finite
+    ``stop_times`` entry (``(M,)`` s, from :func:`yield_stop_times`: it yields to the car) stands
+    still from then on.
     """
     t = np.asarray(times, dtype=np.float64).reshape(-1, 1, 1)
-    pred = pos[None] + vel[None] * t
     if movers is None or len(movers) == 0 or len(pos) == 0:
-        return pred
-    ends = movers.patrol_ends
+        return pos[None] + vel[None] * t
     idx, off = _disc_layout(movers)
+    if stop_times is not None and np.isfinite(stop_times).any():
+        t = np.minimum(t, np.asarray(stop_times, dtype=np.float64)[idx][None, :, None])    # (T, K, 1)
+    pred = pos[None] + vel[None] * t
+    ends = movers.patrol_ends
     patrol = np.all(np.isfinite(ends), axis=1)[idx]
     if not patrol.any():
         return pred
+    tp = np.broadcast_to(t, (t.shape[0], len(pos), 1))[:, patrol, 0]                        # (T, P)
     e = ends[idx[patrol]]
     a, b = e[:, 0:2], e[:, 2:4]
     length = np.hypot(*(b - a).T)
@@ -713,7 +761,7 @@ def predict_discs(movers: MovingObstacles | None, pos: np.ndarray, vel: np.ndarr
     lateral = rel - s0[:, None] * u
     vs = np.sum(vel[patrol] * u, axis=1)
     L = np.maximum(length, 1e-9)
-    s = np.mod(s0[None] + vs[None] * t[:, :, 0], 2.0 * L[None])       # (T, P)
+    s = np.mod(s0[None] + vs[None] * tp, 2.0 * L[None])       # (T, P)
     back = s > L[None]
     s_f = np.where(back, 2.0 * L[None] - s, s)
     # heading along the line at time t: the current one, reversed after every odd number of turns
@@ -826,8 +874,15 @@ class _DWABase:
             mvel = np.zeros_like(mvel)
         nk = self.config.steps + self._tail
         times = self.config.dt * np.arange(1, nk + 1)
-        mpred = np.ascontiguousarray(predict_discs(movers, mpos, mvel, times) if predict
+        stops = None
+        if predict and movers is not None and len(movers) and movers.yields.any():
+            stops = yield_stop_times(movers, state, (0.5 * self.vehicle.length, 0.5 * self.vehicle.width),
+                                     float(getattr(self.config, "yield_gap", 0.4)))
+        mpred = np.ascontiguousarray(predict_discs(movers, mpos, mvel, times, stops) if predict
                                      else np.broadcast_to(mpos, (nk,) + mpos.shape))
+        if stops is not None and np.isfinite(stops).any():
+            # the rest check extrapolates from the last predicted instant: a yielding mover stands there
+            mvel = np.where(np.isfinite(stops)[_disc_layout(movers)[0]][:, None], 0.0, mvel)
         goal3 = np.zeros(3)
         if goal is not None and goal_radius > 0:
             goal3[:2] = np.asarray(goal, dtype=np.float64).reshape(2)

@@ -38,7 +38,7 @@ import numpy as np
 from numba import njit
 
 from planners.api import METHODS, plan
-from planners.dwa import ClassicDWA, DWAResult, ImprovedDWA, _DWABase, mover_discs
+from planners.dwa import ClassicDWA, DWAResult, ImprovedDWA, _disc_layout, _DWABase, mover_discs
 from planners.grid import GridMap
 from planners.obstacles import MovingObstacles
 from planners.vehicle import VehicleParams
@@ -490,6 +490,10 @@ class BJADWAPlanner:
         car would be there (see :class:`FusionConfig`), or ``None``."""
         cfg = self.config
         pos, vel, rad = mover_discs(movers)
+        if len(pos) and movers.yields.any():
+            # a mover that yields stops for the car in its way: no gap to wait for
+            keep = ~movers.yields[_disc_layout(movers)[0]]
+            pos, vel, rad = pos[keep], vel[keep], rad[keep]
         if len(pos) == 0:
             return None
         s0 = self.progress
@@ -687,6 +691,11 @@ class BJADWAPlanner:
             if not (reverse[k] and (gaps[k] > 0.0 or gaps[k] >= result.clearance[-1] - 1e-9)):
                 return None
             return float(result.commands[k, 0]), float(result.commands[k, 1])
+        # back up decisively: only the reverse speeds of at least half the fastest admissible one
+        # (the slowest samples end closest to where the car stands and would win the cost below,
+        # so the car would creep back at a few cm/s and the manoeuvre would take ten times longer)
+        fastest = float(np.min(result.commands[back, 0]))
+        back = back[result.commands[back, 0] <= 0.5 * fastest]
         end = result.trajectories[back, -1]
         # back onto the reference path, lined up with it: distance to its nearest point plus the
         # heading error against its tangent there (m + 0.3 m/rad)

@@ -2,7 +2,9 @@
 
 The env's ``unwrapped.movers`` returns this type, and the DWA predicts each obstacle at the same
 future instants as its own rollouts: ``p(t) = p₀ + v·t`` — except a mover with a known patrol line
-(``patrol_ends``), which the DWA predicts to turn back at the line's ends (``planners.dwa.predict_discs``).
+(``patrol_ends``), which the DWA predicts to turn back at the line's ends, and a mover that yields to
+the ego (``yields``), which it predicts to stop in front of the car when the car stands in its path
+(``planners.dwa.predict_discs``).
 """
 
 from __future__ import annotations
@@ -29,6 +31,10 @@ class MovingObstacles:
     #: ``(M, 4)`` patrol line ``(x0, y0, x1, y1)`` of a mover that drives back and forth between two
     #: points (it turns back at each end); NaN rows (the default) for movers without one
     patrol_ends: np.ndarray = field(default=None)  # type: ignore[assignment]
+    #: ``(M,)`` bool: the mover yields to the ego car — it brakes to a stop in front of the car when
+    #: the car stands in its path ahead (``traffic.yield_to_ego``); False (the default) for movers
+    #: that drive on regardless
+    yields: np.ndarray = field(default=None)  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         self.positions = np.asarray(self.positions, dtype=np.float64).reshape(-1, 2)
@@ -41,6 +47,8 @@ class MovingObstacles:
                              else np.asarray(self.half_extents, dtype=np.float64).reshape(m, 2))
         self.patrol_ends = (np.full((m, 4), np.nan) if self.patrol_ends is None
                             else np.asarray(self.patrol_ends, dtype=np.float64).reshape(m, 4))
+        self.yields = (np.zeros(m, dtype=bool) if self.yields is None
+                       else np.asarray(self.yields, dtype=bool).reshape(m))
         for name in ("positions", "velocities", "radii"):
             if not np.all(np.isfinite(getattr(self, name))):
                 raise ValueError(f"MovingObstacles.{name} must be finite")

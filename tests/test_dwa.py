@@ -16,6 +16,7 @@ from planners.dwa import (
     mover_discs,
     predict_discs,
     static_distance,
+    yield_stop_times,
 )
 from planners.grid import GridMap
 
@@ -254,3 +255,40 @@ def test_dwa_does_not_take_a_gap_a_patrol_mover_turns_back_into():
     straight_fast = (np.abs(res_blind.commands[:, 1]) < 1e-9) & (res_blind.commands[:, 0] > 0.9)
     res_aware = dwa.control(state, grid, np.array([15.0, 10.0]), None, aware)
     assert res_blind.admissible[straight_fast].sum() > res_aware.admissible[straight_fast].sum()
+
+
+def test_yielding_movers_are_predicted_to_stop_before_the_car():
+    """A disc yielding to the car, 3 m ahead of it and coming head-on at 0.5 m/s, is predicted to
+    stand ``yield_gap`` before the car's front; one that passes beside the car, or does not yield,
+    runs on; a patrolling one whose line ends before that point turns back instead."""
+    state = np.array([10.0, 10.0, 0.0, 0.0, 0.0])
+    half = (0.5 * VEH.length, 0.5 * VEH.width)
+    head_on = MovingObstacles([[13.0, 10.0], [13.0, 11.5]], [[-0.5, 0.0], [-0.5, 0.0]], [0.3, 0.3],
+                              yields=[True, True])
+    stops = yield_stop_times(head_on, state, half, 0.3)
+    travel = 3.0 - 0.3 - half[0] - 0.3        # centre gap - its radius - the car's half length - gap
+    np.testing.assert_allclose(stops, [travel / 0.5, np.inf])
+    pos, vel, _ = mover_discs(head_on)
+    pred = predict_discs(head_on, pos, vel, np.array([1.0, 5.0, 10.0]), stops)
+    np.testing.assert_allclose(pred[:, 0, 0], [12.5, 13.0 - travel, 13.0 - travel])
+    np.testing.assert_allclose(pred[:, 1, 0], [12.5, 10.5, 8.0])
+    rude = MovingObstacles([[13.0, 10.0]], [[-0.5, 0.0]], [0.3])
+    assert np.isinf(yield_stop_times(rude, state, half, 0.3)).all()
+    turning = MovingObstacles([[13.0, 10.0]], [[-0.5, 0.0]], [0.3], patrol_ends=[[12.5, 10.0, 16.0, 10.0]],
+                              yields=[True])
+    assert np.isinf(yield_stop_times(turning, state, half, 0.3)).all()
+
+
+def test_the_car_waits_for_a_yielding_mover_instead_of_fleeing():
+    """A disc comes head-on at the standing car: one that drives on leaves nothing admissible (it
+    would hit the car wherever it rests) and the car evades backwards at full reverse speed; one that
+    yields stops in front of the car, so resting there is admissible and nothing needs to flee."""
+    grid = open_grid()
+    dwa = ImprovedDWA(VehicleParams(min_speed=-0.3), ImprovedDWAConfig(rest_horizon=3.0))
+    state = np.array([8.0, 10.0, 0.0, 0.0, 0.0])
+    kw = {"positions": [[9.6, 10.0]], "velocities": [[-0.5, 0.0]], "radii": [0.3]}
+    rude = dwa.control(state, grid, np.array([18.0, 10.0]), None, MovingObstacles(**kw))
+    assert rude.best == -1 and rude.command[0] < 0.0
+    polite = dwa.control(state, grid, np.array([18.0, 10.0]), None, MovingObstacles(**kw, yields=[True]))
+    assert polite.best >= 0 and polite.admissible[-1]
+    assert polite.command[0] > rude.command[0]

@@ -137,8 +137,9 @@ class Traffic:
         lanes = self.lanes
         ends = np.concatenate([lanes.p0[ln], lanes.p0[ln] + lanes.length[ln, None] * lanes.u[ln]], axis=1)
         ends[lanes.mode[ln] != PATROL] = np.nan           # flows leave at their end: no turn back
+        yields = np.full(int(a.sum()), self.params[5] > 0.5)        # traffic.yield_to_ego
         return MovingObstacles(self.pos[a].copy(), self.vel[a].copy(), self.radii()[a].copy(),
-                               self.ang[a].copy(), half, ends)
+                               self.ang[a].copy(), half, ends, yields)
 
 
 @njit(cache=True)
