@@ -687,18 +687,15 @@ def _disc_layout(movers: MovingObstacles) -> tuple[np.ndarray, np.ndarray]:
     return idx, np.where(rect[idx], -hl[idx] + seg * (2 * j + 1), 0.0)
 
 
-def yield_stop_times(movers: MovingObstacles | None, ego: np.ndarray | None,
-                     ego_half: tuple[float, float], gap: float) -> np.ndarray:
-    """When each mover that yields to the car (``movers.yields``) is predicted to stand still: ``(M,)``
-    seconds, ``inf`` for movers that do not yield or have the car out of their way.
+def yielding_in_way(movers: MovingObstacles, ego: np.ndarray,
+                    ego_half: tuple[float, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The env's yielding rule, mirrored: ``(in_way (M,) bool, along (M,) m, end_ahead (M, 2))``.
 
-    The env's yielding rule, mirrored: a mover brakes for the car when the car's rectangle (``ego``
+    A mover that yields (``movers.yields``) brakes for the car when the car's rectangle (``ego``
     state, half length and width ``ego_half``) projected on the mover's heading lies ahead of it and
-    overlaps its path laterally; it then stops ``gap`` m before that projection. A patrolling mover
-    that reaches its line's end first turns back instead (and is not stopped).
+    overlaps its path laterally; ``along`` is the free distance to that projection and ``end_ahead``
+    the end of its patrol line it is heading to (NaN without a line).
     """
-    if movers is None or len(movers) == 0 or ego is None or not movers.yields.any():
-        return np.full(0 if movers is None else len(movers), np.inf)
     speed = np.hypot(*movers.velocities.T)
     vx, vy = movers.velocities.T
     head = np.where(speed > 1e-9, np.arctan2(vy, vx), movers.headings)
@@ -713,14 +710,30 @@ def yield_stop_times(movers: MovingObstacles | None, ego: np.ndarray | None,
     rect = (movers.half_extents[:, 0] > 0) & (movers.half_extents[:, 1] > 0)
     hl = np.where(rect, movers.half_extents[:, 0], movers.radii)
     hw = np.where(rect, movers.half_extents[:, 1], movers.radii)
-    in_way = movers.yields & (speed > 1e-9) & (along > 0.0) & (lateral < hw + e_lat)
-    travel = np.maximum(along - hl - e_lon - gap, 0.0)            # to where it stands still
+    in_way = movers.yields & (along > 0.0) & (lateral < hw + e_lat)
     ends = movers.patrol_ends
-    patrol = np.all(np.isfinite(ends), axis=1)
+    a, b = ends[:, 0:2], ends[:, 2:4]
+    end_ahead = np.where((np.sum((b - a) * h, axis=1) >= 0.0)[:, None], b, a)
+    return in_way, along - hl - e_lon, end_ahead
+
+
+def yield_stop_times(movers: MovingObstacles | None, ego: np.ndarray | None,
+                     ego_half: tuple[float, float], gap: float) -> np.ndarray:
+    """When each mover that yields to the car is predicted to stand still: ``(M,)`` seconds, ``inf``
+    for movers that do not yield, stand already or have the car out of their way
+    (:func:`yielding_in_way`); it stops ``gap`` m before the car. A patrolling mover that reaches its
+    line's end first turns back instead (and is not stopped).
+    """
+    if movers is None or len(movers) == 0 or ego is None or not movers.yields.any():
+        return np.full(0 if movers is None else len(movers), np.inf)
+    in_way, free, end_ahead = yielding_in_way(movers, ego, ego_half)
+    speed = np.hypot(*movers.velocities.T)
+    in_way &= speed > 1e-9
+    travel = np.maximum(free - gap, 0.0)                          # to where it stands still
+    patrol = np.all(np.isfinite(movers.patrol_ends), axis=1)
     if patrol.any():                                              # a line's end comes first: it turns
-        a, b = ends[:, 0:2], ends[:, 2:4]
-        end_ahead = np.where((np.sum((b - a) * h, axis=1) >= 0.0)[:, None], b, a)
-        to_end = np.sum((end_ahead - movers.positions) * h, axis=1)
+        vel = movers.velocities / np.maximum(speed, 1e-9)[:, None]
+        to_end = np.sum((end_ahead - movers.positions) * vel, axis=1)
         in_way &= ~(patrol & (to_end < travel))
     return np.where(in_way, travel / np.maximum(speed, 1e-9), np.inf)
 

@@ -38,7 +38,15 @@ import numpy as np
 from numba import njit
 
 from planners.api import METHODS, plan
-from planners.dwa import ClassicDWA, DWAResult, ImprovedDWA, _disc_layout, _DWABase, mover_discs
+from planners.dwa import (
+    ClassicDWA,
+    DWAResult,
+    ImprovedDWA,
+    _disc_layout,
+    _DWABase,
+    mover_discs,
+    yielding_in_way,
+)
 from planners.grid import GridMap
 from planners.obstacles import MovingObstacles
 from planners.vehicle import VehicleParams
@@ -71,7 +79,11 @@ class FusionConfig:
     shortest; a car with a turning radius near the cell size cannot enter them round a corner.
 
     Recovery (only for a car with ``min_speed < 0``): after standing ``recovery_timeout`` s with no
-    stop line, back up ``recovery_distance`` m (see the module docstring); 0 turns it off.
+    stop line, back up ``recovery_distance`` m (see the module docstring); 0 turns it off. Giving way
+    (deadlock breaker): when a mover that yields to the car stops for it, the car first looks for a
+    path that leaves the rest of the mover's patrol line free; with none, it keeps backing up, in
+    steps of ``recovery_distance``, up to ``give_way_distance`` m, until there is one or it is out of
+    the mover's way.
     """
 
     global_method: str = "bja_star"
@@ -94,6 +106,9 @@ class FusionConfig:
     recovery_timeout: float = 3.0
     avoid_narrow: bool = True
     recovery_distance: float = 0.6
+    give_way_distance: float = 0.0
+    stuck_recoveries: int = 2
+    stuck_block: float = 3.0
 
     def __post_init__(self) -> None:
         if self.global_method not in METHODS:
@@ -325,6 +340,9 @@ class BJADWAPlanner:
         #: metres still to back up in a recovery manoeuvre (0 = driving normally)
         self.reversing = 0.0
         self.recoveries = 0
+        self._backed = 0.0
+        self._stuck_xy: np.ndarray | None = None
+        self._stuck_count = 0
 
     @classmethod
     def classic(cls, grid: GridMap, vehicle: VehicleParams | None = None, dt: float = 0.1,
@@ -425,6 +443,9 @@ class BJADWAPlanner:
         self.stall_time = 0.0
         self.reversing = 0.0
         self.recoveries = 0
+        self._backed = 0.0
+        self._stuck_xy: np.ndarray | None = None
+        self._stuck_count = 0
         if reference_path is None:
             reference_path = self.plan_reference(state[:2], self.goal)
             if reference_path is None:   # nothing connects: head straight for the goal
@@ -559,36 +580,78 @@ class BJADWAPlanner:
         turn = np.arctan2(ahead[1], ahead[0]) - state[2]
         return abs((turn + np.pi) % (2 * np.pi) - np.pi) <= np.pi / 3
 
-    def _sweep_mask(self, state: np.ndarray, movers: MovingObstacles | None) -> np.ndarray | None:
-        """Cells within reach of the movers' constant-velocity sweeps over ``sweep_horizon`` s
-        (disc radius + half the car's width + ``conflict_lateral``), the car's own cell excepted."""
-        pos, vel, rad = mover_discs(movers)
-        if len(pos) == 0:
-            return None
-        cfg = self.config
+    def _capsule_mask(self, state: np.ndarray, a: np.ndarray, b: np.ndarray,
+                      reach: np.ndarray) -> np.ndarray | None:
+        """Cells whose centre lies within ``reach[i]`` of segment ``a[i]``–``b[i]``, the car's own
+        cell excepted; ``None`` when there are none."""
         res = self.grid.resolution
         mask = np.zeros(self.grid.shape, dtype=bool)
-        reach = rad + 0.5 * self.vehicle.width + cfg.conflict_lateral
-        ends = pos + vel * cfg.sweep_horizon
-        for a, b, r in zip(pos, ends, reach, strict=True):
-            lo = np.floor((np.minimum(a, b) - r) / res).astype(int)
-            hi = np.floor((np.maximum(a, b) + r) / res).astype(int)
+        for p, q, r in zip(a, b, reach, strict=True):
+            lo = np.floor((np.minimum(p, q) - r) / res).astype(int)
+            hi = np.floor((np.maximum(p, q) + r) / res).astype(int)
             lo = np.maximum(lo, 0)
             hi = np.minimum(hi, [self.grid.width - 1, self.grid.height - 1])
             if np.any(hi < lo):
                 continue
             ys, xs = np.mgrid[lo[1]:hi[1] + 1, lo[0]:hi[0] + 1]
             cx, cy = (xs + 0.5) * res, (ys + 0.5) * res
-            d = b - a
+            d = q - p
             l2 = float(d @ d)
             u = (np.zeros_like(cx) if l2 == 0
-                 else np.clip(((cx - a[0]) * d[0] + (cy - a[1]) * d[1]) / l2, 0, 1))
-            near = np.hypot(cx - a[0] - u * d[0], cy - a[1] - u * d[1]) <= r
+                 else np.clip(((cx - p[0]) * d[0] + (cy - p[1]) * d[1]) / l2, 0, 1))
+            near = np.hypot(cx - p[0] - u * d[0], cy - p[1] - u * d[1]) <= r
             mask[ys[near], xs[near]] = True
         car = self.grid.world_to_cell(state[:2])
         if self.grid.in_bounds(car):
             mask[car[1], car[0]] = False
         return mask if mask.any() else None
+
+    def _sweep_mask(self, state: np.ndarray, movers: MovingObstacles | None) -> np.ndarray | None:
+        """Cells within reach of the movers' constant-velocity sweeps over ``sweep_horizon`` s
+        (disc radius + half the car's width + ``conflict_lateral``), the car's own cell excepted."""
+        pos, vel, rad = mover_discs(movers)
+        if len(pos) == 0:
+            return None
+        reach = rad + 0.5 * self.vehicle.width + self.config.conflict_lateral
+        return self._capsule_mask(state, pos, pos + vel * self.config.sweep_horizon, reach)
+
+    def _around_stuck(self, state: np.ndarray) -> np.ndarray | None:
+        """A path that avoids the next ``stuck_block`` m of the reference path (cells within half a
+        cell of it, the car's own cell excepted), if one exists at most twice (+5 m) as long as what
+        is left of the current one; else ``None``."""
+        s_from = self.progress + 0.5
+        s_q = np.arange(s_from, min(s_from + self.config.stuck_block, float(self._s[-1])), 0.25)
+        if len(s_q) < 2:
+            return None
+        pts = np.stack([np.interp(s_q, self._s, self.reference_path[:, 0]),
+                        np.interp(s_q, self._s, self.reference_path[:, 1])], axis=1)
+        mask = self._capsule_mask(state, pts[:-1], pts[1:], np.full(len(pts) - 1, 0.5 * self.grid.resolution))
+        new = None if mask is None else self.plan_reference(state[:2], self.goal, extra_blocked=mask)
+        if new is None:
+            return None
+        length = float(np.hypot(*np.diff(new, axis=0).T).sum())
+        if length > 2.0 * (float(self._s[-1]) - self.progress) + 5.0:
+            return None
+        return new
+
+    def _give_way_mask(self, state: np.ndarray, movers: MovingObstacles | None) -> np.ndarray | None:
+        """Deadlock breaker: cells a mover stopping for the car (it yields, and the car is in its way
+        within ``blocker_range``) still has to pass — the rest of its patrol line ahead, or its own
+        cells without a line — widened by its radius, the planning inflation and half a cell (like
+        :meth:`_blockers_mask`), so that a path outside them lets the mover go by; ``None`` when no
+        mover waits."""
+        if movers is None or len(movers) == 0 or not movers.yields.any():
+            return None
+        half = (0.5 * self.vehicle.length, 0.5 * self.vehicle.width)
+        in_way, free, end_ahead = yielding_in_way(movers, state, half)
+        waiting = in_way & (free <= self.config.blocker_range)
+        if not waiting.any():
+            return None
+        a = movers.positions[waiting]
+        b = np.where(np.isfinite(end_ahead[waiting]), end_ahead[waiting], a)
+        # the mask is laid over the grid inflated by `plan_inflation`: cells the car's centre may use
+        reach = movers.radii[waiting] + self._inflation + 0.5 * self.grid.resolution
+        return self._capsule_mask(state, a, b, reach)
 
     def step(self, state: np.ndarray, movers: MovingObstacles | None = None) -> FusionStep:
         """One control step: the command ``(v, δ)`` for the car in ``state`` among ``movers``."""
@@ -645,11 +708,26 @@ class BJADWAPlanner:
         self.blocked_time = self.blocked_time + self.dt if held else 0.0
         command = result.command
         self.stall_time = self.stall_time + self.dt if stopped and stop is None else 0.0
+        if self.reversing <= 0.0 and self.stall_time >= cfg.recovery_timeout and cfg.give_way_distance > 0:
+            # car and a mover yielding to it wait for each other: take a way that leaves the mover's
+            # path free when there is one the car can drive into
+            mask = self._give_way_mask(state, movers)
+            new = None if mask is None else self.plan_reference(state[:2], self.goal, extra_blocked=mask)
+            if new is not None and self._acceptable_detour(state, new):
+                self.set_reference(new)
+                self.replans += 1
+                replanned = "give way"
+                self.stall_time = 0.0
         if self.reversing <= 0.0 and (cfg.recovery_distance > 0 and self.vehicle.min_speed < 0
                                       and self.stall_time >= cfg.recovery_timeout):
             self.reversing = cfg.recovery_distance
             self.recoveries += 1
             self.stall_time = 0.0
+            # stuck again where the last recovery started: count it (the way ahead stays blocked)
+            same = self._stuck_xy is not None and float(np.hypot(*(state[:2] - self._stuck_xy))) <= 1.5
+            self._stuck_count = self._stuck_count + 1 if same else 1
+            if not same:
+                self._stuck_xy = state[:2].copy()
         if self.reversing > 0.0:
             back = self._reverse_command(state, result, target)
             if back is None:
@@ -657,10 +735,25 @@ class BJADWAPlanner:
             else:
                 command = back
                 self.reversing -= abs(float(state[3])) * self.dt + 1e-3
-                if self.reversing <= 0.0:       # backed up: plan afresh from here
-                    self.reversing = 0.0
-                    new = self.plan_reference(state[:2], self.goal)
+                if self.reversing <= 0.0:       # backed up: plan afresh from here (out of the
+                    self.reversing = 0.0            # way of a mover waiting for the car, if one can)
+                    self._backed += cfg.recovery_distance
+                    mask = self._give_way_mask(state, movers) if cfg.give_way_distance > 0 else None
+                    new = None if mask is None else self.plan_reference(state[:2], self.goal,
+                                                                        extra_blocked=mask)
+                    if new is None and mask is not None and self._backed < cfg.give_way_distance:
+                        # still in the way of a mover waiting for the car, no way round it: keep
+                        # backing out (it follows until its line turns it back or the car is clear)
+                        self.reversing = cfg.recovery_distance
+                    elif new is None and 0 < cfg.stuck_recoveries <= self._stuck_count:
+                        # stuck at the same place again and again: try another way round, with the
+                        # stretch of the path ahead (``stuck_block`` m) closed
+                        new = self._around_stuck(state)
+                        self._stuck_count = 0 if new is not None else self._stuck_count
+                    if new is None:
+                        new = self.plan_reference(state[:2], self.goal)
                     if new is not None:
+                        self._backed = 0.0
                         self.set_reference(new)
                         self.replans += 1
                         replanned = "recovery"
