@@ -23,7 +23,13 @@
    at a corner it cannot round: every forward rollout touches an obstacle) backs up — when its
    ``min_speed`` allows reversing — along the admissible reverse rollout of the dynamic window that
    turns it most towards the look-ahead point (or, already inside a safety margin, the one keeping
-   the largest gap), for ``recovery_distance`` m, then replans.
+   the largest gap), for ``recovery_distance`` m, then replans — and when it is stuck a second time
+   where the last recovery started (the way ahead stays blocked: a mover patrolling the corridor,
+   a corner it cannot round), it replans with the next stretch of its path closed, so it takes
+   another way round if there is one (the stuck breaker).
+
+Every replan around marked cells (blockers, sweeps, a closed stretch) is post-processed on the grid
+with those cells blocked, so the smoothing's shortcuts cannot cut back through them.
 
 The planner knows nothing of Gymnasium: :mod:`planners.simulation` runs it on a grid with moving
 discs, and :class:`agents.expert.ExpertPolicy` wraps it for the env.
@@ -45,7 +51,6 @@ from planners.dwa import (
     _disc_layout,
     _DWABase,
     mover_discs,
-    yielding_in_way,
 )
 from planners.grid import GridMap
 from planners.obstacles import MovingObstacles
@@ -79,11 +84,13 @@ class FusionConfig:
     shortest; a car with a turning radius near the cell size cannot enter them round a corner.
 
     Recovery (only for a car with ``min_speed < 0``): after standing ``recovery_timeout`` s with no
-    stop line, back up ``recovery_distance`` m (see the module docstring); 0 turns it off. Giving way
-    (deadlock breaker): when a mover that yields to the car stops for it, the car first looks for a
-    path that leaves the rest of the mover's patrol line free; with none, it keeps backing up, in
-    steps of ``recovery_distance``, up to ``give_way_distance`` m, until there is one or it is out of
-    the mover's way.
+    stop line, back up ``recovery_distance`` m (see the module docstring); 0 turns it off. The car
+    counts as standing below ``stall_speed`` m/s (a car dithering back and forth at a few cm/s is
+    stalled too). Stuck breaker: when a recovery starts for the ``stuck_recoveries``-th time in a row
+    within ``stuck_radius`` m of where the previous one started (the way ahead stays blocked — typically by a
+    mover patrolling the corridor ahead, or a corner the car cannot round), the replan after backing
+    up closes the next ``stuck_block`` m of the path, so the car takes another way round if there is
+    one at most twice (+5 m) as long; 0 turns it off.
     """
 
     global_method: str = "bja_star"
@@ -106,9 +113,10 @@ class FusionConfig:
     recovery_timeout: float = 3.0
     avoid_narrow: bool = True
     recovery_distance: float = 0.6
-    give_way_distance: float = 0.0
     stuck_recoveries: int = 2
-    stuck_block: float = 3.0
+    stall_speed: float = 0.05
+    stuck_block: float = 5.0
+    stuck_radius: float = 1.5
 
     def __post_init__(self) -> None:
         if self.global_method not in METHODS:
@@ -340,7 +348,6 @@ class BJADWAPlanner:
         #: metres still to back up in a recovery manoeuvre (0 = driving normally)
         self.reversing = 0.0
         self.recoveries = 0
-        self._backed = 0.0
         self._stuck_xy: np.ndarray | None = None
         self._stuck_count = 0
 
@@ -366,6 +373,9 @@ class BJADWAPlanner:
         goal = tuple(int(c) for c in self.grid.world_to_cell(goal_xy))
         method = self.config.global_method
         path = None
+        relax_grid = self.grid
+        if extra_blocked is not None:         # the marked cells, but the car's and the goal's stay open
+            relax_grid = _with_free(self.grid.with_blocked(extra_blocked), self.grid.blocked, (start, goal))
         bases = [self._plan_grid, self.grid]
         if self._wide_grid is not None:
             bases.insert(0, self._wide_grid)
@@ -386,9 +396,10 @@ class BJADWAPlanner:
                 if ref.is_free(start) and ref.is_free(goal):
                     if result.length > 1.5 * plan(ref, start, goal, method="astar").length + 2.0:
                         continue
-            path, self.last_sharp_turn = self._post_process(base, result.path)
+            # post-processed on the grid with the extra obstacles too: its shortcuts must not cut
+            # back through the blockers the path was planned around
+            path, self.last_sharp_turn = self._post_process(relax_grid, result.path)
             break
-        relax_grid = self.grid if extra_blocked is None else self.grid.with_blocked(extra_blocked)
         self.global_plan_ms += (time.perf_counter() - t0) * 1e3
         if path is None:
             return None
@@ -401,20 +412,21 @@ class BJADWAPlanner:
             path = resample_polyline(relaxed, min(0.25, 0.5 * self.grid.resolution))
         return path
 
-    def _post_process(self, base: GridMap, cells: np.ndarray) -> tuple[np.ndarray, float]:
-        """Cell path → world polyline (post-processing of paper §2.3 when ``smoothing``) and the
-        largest deflection (rad) of a corner the smoothing had to leave sharp (0 if none)."""
+    def _post_process(self, grid: GridMap, cells: np.ndarray) -> tuple[np.ndarray, float]:
+        """Cell path → world polyline (post-processing of paper §2.3 when ``smoothing``, its line of
+        sight and corner clearance checked on ``grid``) and the largest deflection (rad) of a corner
+        the smoothing had to leave sharp (0 if none)."""
         if self.config.smoothing:
             try:
                 from planners.smoothing import smooth_path
             except ModuleNotFoundError:
                 smooth_path = None
             if smooth_path is not None:
-                res = smooth_path(self.grid, cells, clearance=self._inflation,
+                res = smooth_path(grid, cells, clearance=self._inflation,
                                   max_curvature=self.vehicle.max_curvature)
                 sharp = [abs(c.deflection) for c in res.sharp_corners]
                 return np.asarray(res.path, dtype=np.float64), max(sharp, default=0.0)
-        return self.grid.cell_to_world(cells), 0.0
+        return grid.cell_to_world(cells), 0.0
 
     def set_reference(self, path: np.ndarray) -> None:
         """Track ``path`` ((N, 2) metres) from now on."""
@@ -443,7 +455,6 @@ class BJADWAPlanner:
         self.stall_time = 0.0
         self.reversing = 0.0
         self.recoveries = 0
-        self._backed = 0.0
         self._stuck_xy: np.ndarray | None = None
         self._stuck_count = 0
         if reference_path is None:
@@ -634,25 +645,6 @@ class BJADWAPlanner:
             return None
         return new
 
-    def _give_way_mask(self, state: np.ndarray, movers: MovingObstacles | None) -> np.ndarray | None:
-        """Deadlock breaker: cells a mover stopping for the car (it yields, and the car is in its way
-        within ``blocker_range``) still has to pass — the rest of its patrol line ahead, or its own
-        cells without a line — widened by its radius, the planning inflation and half a cell (like
-        :meth:`_blockers_mask`), so that a path outside them lets the mover go by; ``None`` when no
-        mover waits."""
-        if movers is None or len(movers) == 0 or not movers.yields.any():
-            return None
-        half = (0.5 * self.vehicle.length, 0.5 * self.vehicle.width)
-        in_way, free, end_ahead = yielding_in_way(movers, state, half)
-        waiting = in_way & (free <= self.config.blocker_range)
-        if not waiting.any():
-            return None
-        a = movers.positions[waiting]
-        b = np.where(np.isfinite(end_ahead[waiting]), end_ahead[waiting], a)
-        # the mask is laid over the grid inflated by `plan_inflation`: cells the car's centre may use
-        reach = movers.radii[waiting] + self._inflation + 0.5 * self.grid.resolution
-        return self._capsule_mask(state, a, b, reach)
-
     def step(self, state: np.ndarray, movers: MovingObstacles | None = None) -> FusionStep:
         """One control step: the command ``(v, δ)`` for the car in ``state`` among ``movers``."""
         t0 = time.perf_counter()
@@ -707,24 +699,17 @@ class BJADWAPlanner:
         held = (result.braking or stopped) and not waiting
         self.blocked_time = self.blocked_time + self.dt if held else 0.0
         command = result.command
-        self.stall_time = self.stall_time + self.dt if stopped and stop is None else 0.0
-        if self.reversing <= 0.0 and self.stall_time >= cfg.recovery_timeout and cfg.give_way_distance > 0:
-            # car and a mover yielding to it wait for each other: take a way that leaves the mover's
-            # path free when there is one the car can drive into
-            mask = self._give_way_mask(state, movers)
-            new = None if mask is None else self.plan_reference(state[:2], self.goal, extra_blocked=mask)
-            if new is not None and self._acceptable_detour(state, new):
-                self.set_reference(new)
-                self.replans += 1
-                replanned = "give way"
-                self.stall_time = 0.0
+        # stalled: (nearly) standing — a car dithering at a few cm/s back and forth counts too
+        creeping = abs(state[3]) < cfg.stall_speed and result.command[0] < cfg.stall_speed
+        self.stall_time = self.stall_time + self.dt if creeping and stop is None else 0.0
         if self.reversing <= 0.0 and (cfg.recovery_distance > 0 and self.vehicle.min_speed < 0
                                       and self.stall_time >= cfg.recovery_timeout):
             self.reversing = cfg.recovery_distance
             self.recoveries += 1
             self.stall_time = 0.0
             # stuck again where the last recovery started: count it (the way ahead stays blocked)
-            same = self._stuck_xy is not None and float(np.hypot(*(state[:2] - self._stuck_xy))) <= 1.5
+            same = (self._stuck_xy is not None
+                    and float(np.hypot(*(state[:2] - self._stuck_xy))) <= cfg.stuck_radius)
             self._stuck_count = self._stuck_count + 1 if same else 1
             if not same:
                 self._stuck_xy = state[:2].copy()
@@ -735,17 +720,10 @@ class BJADWAPlanner:
             else:
                 command = back
                 self.reversing -= abs(float(state[3])) * self.dt + 1e-3
-                if self.reversing <= 0.0:       # backed up: plan afresh from here (out of the
-                    self.reversing = 0.0            # way of a mover waiting for the car, if one can)
-                    self._backed += cfg.recovery_distance
-                    mask = self._give_way_mask(state, movers) if cfg.give_way_distance > 0 else None
-                    new = None if mask is None else self.plan_reference(state[:2], self.goal,
-                                                                        extra_blocked=mask)
-                    if new is None and mask is not None and self._backed < cfg.give_way_distance:
-                        # still in the way of a mover waiting for the car, no way round it: keep
-                        # backing out (it follows until its line turns it back or the car is clear)
-                        self.reversing = cfg.recovery_distance
-                    elif new is None and 0 < cfg.stuck_recoveries <= self._stuck_count:
+                if self.reversing <= 0.0:       # backed up: plan afresh from here
+                    self.reversing = 0.0
+                    new = None
+                    if 0 < cfg.stuck_recoveries <= self._stuck_count:
                         # stuck at the same place again and again: try another way round, with the
                         # stretch of the path ahead (``stuck_block`` m) closed
                         new = self._around_stuck(state)
@@ -753,7 +731,6 @@ class BJADWAPlanner:
                     if new is None:
                         new = self.plan_reference(state[:2], self.goal)
                     if new is not None:
-                        self._backed = 0.0
                         self.set_reference(new)
                         self.replans += 1
                         replanned = "recovery"

@@ -224,3 +224,25 @@ def test_reverse_recovery_backs_out_of_a_wall(min_speed):
         assert res.success and res.states[:, 3].min() < -0.1
     else:
         assert not res.success and res.states[:, 3].min() >= 0.0 and planner.recoveries == 0
+
+
+def test_stuck_breaker_closes_the_way_ahead_and_takes_the_way_round():
+    """Two ways from west to east round a block: stuck on the short one (a one-cell lane along the
+    bottom), the planner's stuck breaker returns a path that avoids the next metres of it (over the
+    top), or None when the way round is more than twice as long."""
+    text = "..............\n..##########..\n..##########..\n..............\n.............."
+    g = GridMap.from_ascii(text, 1.0)
+    cfg = FusionConfig(relax_clearance=0.0, plan_inflation=0.0, avoid_narrow=False)
+    planner = BJADWAPlanner(g, VEH, config=cfg)
+    state = np.array([0.5, 0.5, 0.0, 0.0, 0.0])
+    planner.reset(state, np.array([13.5, 0.5]))
+    assert planner.reference_path[:, 1].max() < 1.0          # the short way: along the bottom lane
+    around = planner._around_stuck(state)
+    assert around is not None and around[:, 1].max() > 3.0   # over the top of the block
+    assert around[(around[:, 0] > 1.2) & (around[:, 0] < 3.2), 1].min() > 1.0   # never in the closed cells
+    assert np.allclose(around[-1], [13.5, 0.5])
+    long_way = "..............\n.############.\n.############.\n..............\n.............."
+    planner = BJADWAPlanner(GridMap.from_ascii(long_way, 1.0), VEH, config=cfg)
+    state = np.array([0.5, 0.5, 0.0, 0.0, 0.0])
+    planner.reset(state, np.array([2.5, 0.5]))
+    assert planner._around_stuck(state) is None               # round the top: > 2x as long
