@@ -149,10 +149,11 @@ def _fusion_config(u: Any, **overrides: Any) -> FusionConfig:
 #:   the parked obstacles); no elastic band (it would push the path off the parked obstacles into
 #:   the oncoming lane).
 #: * Mixed: the elastic band keeps the path 1.5 m (not 1 m) clear where Map 4 allows, so the car
-#:   swings wide enough into its right-angle turns (chosen on seeds 0-99: 96 % against 91 %;
-#:   1 m and 2 m are worse).
+#:   swings wide enough into its right-angle turns (seeds 0-199: 96.5 % against 91.5 % with 1 m);
+#:   no rest check (its discs yield: the DWA predicts them to stop before the car, and standing
+#:   where one will pass is safe; seeds 0-199: 96.5 % against 96.0 %, 43.7 s against 46.9 s to G).
 EXPERT_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
-    "MixedEnv": {"fusion": {"relax_clearance": 1.5}},
+    "MixedEnv": {"fusion": {"relax_clearance": 1.5}, "dwa": {"rest_horizon": 0.0}},
     "CrossingEnv": {"dwa": {"rest_horizon": 0.0}},
     "OncomingEnv": {"fusion": {"sweep_horizon": 30.0, "conflict_horizon": 14.0, "conflict_distance": 14.0,
                                "relax_clearance": 0.0}},

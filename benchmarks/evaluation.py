@@ -1,7 +1,7 @@
 """The expert (BJA* + improved DWA) and the classic baseline (A* + classic DWA) over seeded episodes
 of the paper's scenarios, and the env's speed with the expert in the loop.
 
-    python benchmarks/evaluation.py [--episodes 200] [--classic-episodes 50] [--seed 0]
+    python benchmarks/evaluation.py [--episodes 200] [--classic-episodes 200] [--seed 0]
                                     [--envs bjadwa/Oncoming-v0 bjadwa/Crossing-v0 bjadwa/Mixed-v0]
                                     [--config '{"vehicle": {"min_speed": -0.3}}'] [--tag NAME]
 
@@ -35,7 +35,7 @@ ENVS = ("bjadwa/Oncoming-v0", "bjadwa/Crossing-v0", "bjadwa/Mixed-v0")
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--episodes", type=int, default=200, help="expert episodes per env")
-    ap.add_argument("--classic-episodes", type=int, default=50, help="classic-baseline episodes per env")
+    ap.add_argument("--classic-episodes", type=int, default=200, help="classic-baseline episodes per env")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--envs", nargs="+", default=list(ENVS))
     ap.add_argument("--config", default=None, help="env config (JSON) for every env")

@@ -109,13 +109,13 @@ def test_mixed_movers_yield_and_the_car_can_reverse():
 
 
 @pytest.mark.parametrize("recovery_distance", [0.6, 0.0])
-def test_expert_backs_out_of_the_goal_corner_of_map4(recovery_distance):
-    """Mixed seed 3 with the elastic band at 1 m (the preset's 1.5 m avoids this): the car cuts the
-    last right-angle turn to G and stands nose to the block's corner; the recovery (reverse,
-    replan) gets it to G, without it the episode times out."""
+def test_expert_backs_out_when_wedged_on_map4(recovery_distance):
+    """Mixed seed 6 with the elastic band at 1 m (the preset's 1.5 m avoids this): the car ends up
+    wedged at the corner of a block near (16, 6) with every forward rollout touching it; the
+    recovery (reverse, replan) gets it to G, without it the car stands there until the time limit."""
     env = gym.make("bjadwa/Mixed-v0")
     policy = ExpertPolicy(env, fusion={"recovery_distance": recovery_distance, "relax_clearance": 1.0})
-    row, _ = run_episode(env, policy, 3)
+    row, _ = run_episode(env, policy, 6)
     planner = policy._planners[0]
     assert row["collision"] == "none"
     if recovery_distance > 0:
