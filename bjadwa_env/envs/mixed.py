@@ -23,7 +23,9 @@ class MixedEnv(GridMapEnv):
     pedestrians and robots avoid collisions themselves, like the paper's random movers), and (2)
     the car has a **reverse gear** (``vehicle.min_speed = -0.3`` m/s), to back out of Map 4's
     one-cell corners it cannot round in one go. ``config={"traffic": {"yield_to_ego": False},
-    "vehicle": {"min_speed": 0.0}}`` restores the stricter scene.
+    "vehicle": {"min_speed": 0.0}}`` restores the stricter scene. Planners reading privileged state
+    find each disc's patrol line in ``env.unwrapped.movers.patrol_ends`` and whether it yields in
+    ``env.unwrapped.movers.yields``.
 
     ## Action Space
 
