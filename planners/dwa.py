@@ -425,7 +425,7 @@ def local_density(blocked: np.ndarray, res: float, x: float, y: float, radius: f
 
 @njit(cache=True)
 def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clearance, field, fres,
-              disc_offsets, disc_radius, margin, mpos, mvel, mrad, mpred, predict_movers,
+              disc_offsets, disc_radius, margin, mpos, mvel, mrad, mscale, mpred, predict_movers,
               path, target, goal, weights, params, mode, traj, terms, gap, admissible, scores, ttc):
     """Roll out, check and score every command in one pass (see the module docstring).
 
@@ -532,7 +532,8 @@ def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clea
                 else:
                     mx = mpos[m, 0]
                     my = mpos[m, 1]
-                lim = dmax + mrad[m] + bound + grow
+                grow_m = grow * mscale[m]
+                lim = dmax + mrad[m] + bound + grow_m
                 ex = mx - cur[0]
                 ey = my - cur[1]
                 if lim > 0.0 and ex * ex + ey * ey >= lim * lim:
@@ -540,7 +541,7 @@ def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clea
                 for j in range(nd):
                     qx = mx - dx_[j]
                     qy = my - dy_[j]
-                    dm = np.sqrt(qx * qx + qy * qy) - mrad[m] - disc_radius - grow
+                    dm = np.sqrt(qx * qx + qy * qy) - mrad[m] - disc_radius - grow_m
                     if dm < dd_[j]:
                         dd_[j] = dm
             for j in range(nd):
@@ -569,7 +570,7 @@ def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clea
                                                     rest_horizon)
                     qx = rx + mvel[m, 0] * tau
                     qy = ry + mvel[m, 1] * tau
-                    grow = mover_margin + mover_growth * (t0 + tau)
+                    grow = (mover_margin + mover_growth * (t0 + tau)) * mscale[m]
                     if np.sqrt(qx * qx + qy * qy) - mrad[m] - disc_radius - grow < margin:
                         if ok:
                             ok = False
@@ -893,6 +894,14 @@ class _DWABase:
                                      float(getattr(self.config, "yield_gap", 0.4)))
         mpred = np.ascontiguousarray(predict_discs(movers, mpos, mvel, times, stops) if predict
                                      else np.broadcast_to(mpos, (nk,) + mpos.shape))
+        mscale = np.ones(len(mpos))
+        if stops is not None:
+            # a yielding mover standing with the car in its way stays put while the car is there:
+            # the static safety margin is enough (the mover's own margin would freeze a car that is
+            # already inside it — boxed in by discs that wait for it)
+            half = (0.5 * self.vehicle.length, 0.5 * self.vehicle.width)
+            waiting = yielding_in_way(movers, state, half)[0] & (np.hypot(*movers.velocities.T) < 0.05)
+            mscale = np.where(waiting[_disc_layout(movers)[0]], 0.0, 1.0)
         if stops is not None and np.isfinite(stops).any():
             # the rest check extrapolates from the last predicted instant: a yielding mover stands there
             mvel = np.where(np.isfinite(stops)[_disc_layout(movers)[0]][:, None], 0.0, mvel)
@@ -906,7 +915,8 @@ class _DWABase:
                          grid.blocked, float(grid.resolution), grid.clearance, field, fres, self._offsets,
                          self._disc_radius, float(self.config.safety_margin),
                          np.ascontiguousarray(mpos), np.ascontiguousarray(mvel),
-                         np.ascontiguousarray(mrad), mpred, predict, path, target, goal3, weights, params,
+                         np.ascontiguousarray(mrad), mscale, mpred, predict, path, target, goal3, weights,
+                         params,
                          self.mode, self._traj, self._terms, self._gap, self._adm, self._scores,
                          self._ttc)
         chosen = best

@@ -292,3 +292,19 @@ def test_the_car_waits_for_a_yielding_mover_instead_of_fleeing():
     polite = dwa.control(state, grid, np.array([18.0, 10.0]), None, MovingObstacles(**kw, yields=[True]))
     assert polite.best >= 0 and polite.admissible[-1]
     assert polite.command[0] > rude.command[0]
+
+
+def test_a_car_beside_a_disc_standing_for_it_is_not_frozen():
+    """The car stands 0.11 m from a standing disc — inside the margin kept from movers (0.1 m + its
+    growth), outside the static one (0.05 m). A disc that drives on may start any time: nothing is
+    admissible. A disc that yields and has the car in its way stays put: the static margin applies,
+    so the car may stand or back away."""
+    grid = open_grid()
+    dwa = ImprovedDWA(VehicleParams(min_speed=-0.3))
+    state = np.array([8.0, 10.0, 0.0, 0.0, 0.0])
+    kw = {"positions": [[8.85, 10.0]], "velocities": [[0.0, 0.0]], "radii": [0.3], "headings": [np.pi]}
+    rude = dwa.control(state, grid, np.array([18.0, 10.0]), None, MovingObstacles(**kw))
+    assert rude.best == -1 and not rude.admissible.any()
+    polite = dwa.control(state, grid, np.array([18.0, 10.0]), None, MovingObstacles(**kw, yields=[True]))
+    assert polite.best >= 0 and polite.admissible[-1]
+    assert np.all(polite.clearance[polite.admissible] >= 0.05 - 1e-9)
