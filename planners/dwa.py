@@ -139,7 +139,11 @@ class ImprovedDWAConfig(DWAConfig):
     path beyond the rollout's end (Eq. 11). ``mover_margin_growth`` (m/s) widens the margin kept from
     a predicted mover by this much per second of prediction (its future is uncertain);
     ``rest_horizon`` (s): where a rollout's braking tail ends, the car must be able to stand that
-    long without a predicted mover reaching it (never stop in a mover's way). ``sigma_s`` is the
+    long without a predicted mover reaching it (never stop in a mover's way). ``yield_gap`` (m): a
+    mover that yields to the car (``MovingObstacles.yields``) and has it in its way is predicted to
+    stop this far before it (:func:`yield_stop_times`; 0.4 m is the env's IDM jam distance
+    ``traffic.idm_min_gap``), so the car neither flees from it nor
+    refuses to stand where it will be met. ``sigma_s`` is the
     perception range of Eq. 12 (m), ``theta_max``
     the heading deviation of Eq. 10 that scores 0 (rad). The adaptive σ of Eq. 13 is the weight
     shift with local density ρ (radius ``density_radius`` m, gain ``density_gain``):
@@ -158,6 +162,7 @@ class ImprovedDWAConfig(DWAConfig):
     mover_margin_growth: float = 0.03
     rest_horizon: float = 3.0
     predict_movers: bool = True
+    yield_gap: float = 0.4
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -170,7 +175,7 @@ class ImprovedDWAConfig(DWAConfig):
         for key in ("sigma_s", "theta_max", "density_radius", "lookahead"):
             if getattr(self, key) <= 0:
                 raise ValueError(f"ImprovedDWAConfig.{key} must be > 0, got {getattr(self, key)}")
-        for key in ("density_gain", "mover_margin_growth", "rest_horizon"):
+        for key in ("density_gain", "mover_margin_growth", "rest_horizon", "yield_gap"):
             if getattr(self, key) < 0:
                 raise ValueError(f"ImprovedDWAConfig.{key} must be >= 0, got {getattr(self, key)}")
 
@@ -420,7 +425,7 @@ def local_density(blocked: np.ndarray, res: float, x: float, y: float, radius: f
 
 @njit(cache=True)
 def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clearance, field, fres,
-              disc_offsets, disc_radius, margin, mpos, mvel, mrad, mpred, predict_movers,
+              disc_offsets, disc_radius, margin, mpos, mvel, mrad, mscale, mpred, predict_movers,
               path, target, goal, weights, params, mode, traj, terms, gap, admissible, scores, ttc):
     """Roll out, check and score every command in one pass (see the module docstring).
 
@@ -527,7 +532,8 @@ def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clea
                 else:
                     mx = mpos[m, 0]
                     my = mpos[m, 1]
-                lim = dmax + mrad[m] + bound + grow
+                grow_m = grow * mscale[m]
+                lim = dmax + mrad[m] + bound + grow_m
                 ex = mx - cur[0]
                 ey = my - cur[1]
                 if lim > 0.0 and ex * ex + ey * ey >= lim * lim:
@@ -535,7 +541,7 @@ def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clea
                 for j in range(nd):
                     qx = mx - dx_[j]
                     qy = my - dy_[j]
-                    dm = np.sqrt(qx * qx + qy * qy) - mrad[m] - disc_radius - grow
+                    dm = np.sqrt(qx * qx + qy * qy) - mrad[m] - disc_radius - grow_m
                     if dm < dd_[j]:
                         dd_[j] = dm
             for j in range(nd):
@@ -564,7 +570,7 @@ def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clea
                                                     rest_horizon)
                     qx = rx + mvel[m, 0] * tau
                     qy = ry + mvel[m, 1] * tau
-                    grow = mover_margin + mover_growth * (t0 + tau)
+                    grow = (mover_margin + mover_growth * (t0 + tau)) * mscale[m]
                     if np.sqrt(qx * qx + qy * qy) - mrad[m] - disc_radius - grow < margin:
                         if ok:
                             ok = False
@@ -682,23 +688,79 @@ def _disc_layout(movers: MovingObstacles) -> tuple[np.ndarray, np.ndarray]:
     return idx, np.where(rect[idx], -hl[idx] + seg * (2 * j + 1), 0.0)
 
 
+def yielding_in_way(movers: MovingObstacles, ego: np.ndarray,
+                    ego_half: tuple[float, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The env's yielding rule, mirrored: ``(in_way (M,) bool, along (M,) m, end_ahead (M, 2))``.
+
+    A mover that yields (``movers.yields``) brakes for the car when the car's rectangle (``ego``
+    state, half length and width ``ego_half``) projected on the mover's heading lies ahead of it and
+    overlaps its path laterally; ``along`` is the free distance to that projection and ``end_ahead``
+    the end of its patrol line it is heading to (NaN without a line).
+    """
+    speed = np.hypot(*movers.velocities.T)
+    vx, vy = movers.velocities.T
+    head = np.where(speed > 1e-9, np.arctan2(vy, vx), movers.headings)
+    h = np.stack([np.cos(head), np.sin(head)], axis=1)
+    rel = np.asarray(ego[:2], dtype=np.float64) - movers.positions
+    along = np.sum(rel * h, axis=1)
+    lateral = np.abs(h[:, 0] * rel[:, 1] - h[:, 1] * rel[:, 0])
+    c = np.abs(np.cos(ego[2] - head))
+    sn = np.abs(np.sin(ego[2] - head))
+    e_lon = ego_half[0] * c + ego_half[1] * sn
+    e_lat = ego_half[0] * sn + ego_half[1] * c
+    rect = (movers.half_extents[:, 0] > 0) & (movers.half_extents[:, 1] > 0)
+    hl = np.where(rect, movers.half_extents[:, 0], movers.radii)
+    hw = np.where(rect, movers.half_extents[:, 1], movers.radii)
+    in_way = movers.yields & (along > 0.0) & (lateral < hw + e_lat)
+    ends = movers.patrol_ends
+    a, b = ends[:, 0:2], ends[:, 2:4]
+    end_ahead = np.where((np.sum((b - a) * h, axis=1) >= 0.0)[:, None], b, a)
+    return in_way, along - hl - e_lon, end_ahead
+
+
+def yield_stop_times(movers: MovingObstacles | None, ego: np.ndarray | None,
+                     ego_half: tuple[float, float], gap: float) -> np.ndarray:
+    """When each mover that yields to the car is predicted to stand still: ``(M,)`` seconds, ``inf``
+    for movers that do not yield, stand already or have the car out of their way
+    (:func:`yielding_in_way`); it stops ``gap`` m before the car. A patrolling mover that reaches its
+    line's end first turns back instead (and is not stopped).
+    """
+    if movers is None or len(movers) == 0 or ego is None or not movers.yields.any():
+        return np.full(0 if movers is None else len(movers), np.inf)
+    in_way, free, end_ahead = yielding_in_way(movers, ego, ego_half)
+    speed = np.hypot(*movers.velocities.T)
+    in_way &= speed > 1e-9
+    travel = np.maximum(free - gap, 0.0)                          # to where it stands still
+    patrol = np.all(np.isfinite(movers.patrol_ends), axis=1)
+    if patrol.any():                                              # a line's end comes first: it turns
+        vel = movers.velocities / np.maximum(speed, 1e-9)[:, None]
+        to_end = np.sum((end_ahead - movers.positions) * vel, axis=1)
+        in_way &= ~(patrol & (to_end < travel))
+    return np.where(in_way, travel / np.maximum(speed, 1e-9), np.inf)
+
+
 def predict_discs(movers: MovingObstacles | None, pos: np.ndarray, vel: np.ndarray,
-                  times: np.ndarray) -> np.ndarray:
+                  times: np.ndarray, stop_times: np.ndarray | None = None) -> np.ndarray:
     """Predicted positions ``(len(times), K, 2)`` of the discs ``pos``/``vel`` of :func:`mover_discs`.
 
     Constant velocity, except that a mover with a known patrol line (``movers.patrol_ends``) turns
     back at the line's ends: its centre's arc length along the line is folded into ``[0, L]`` (a
-    reflection, period ``2L``) and its discs follow the reversed heading.
+    reflection, period ``2L``) and its discs follow the reversed heading; and a mover with a finite
+    ``stop_times`` entry (``(M,)`` s, from :func:`yield_stop_times`: it yields to the car) stands
+    still from then on.
     """
     t = np.asarray(times, dtype=np.float64).reshape(-1, 1, 1)
-    pred = pos[None] + vel[None] * t
     if movers is None or len(movers) == 0 or len(pos) == 0:
-        return pred
-    ends = movers.patrol_ends
+        return pos[None] + vel[None] * t
     idx, off = _disc_layout(movers)
+    if stop_times is not None and np.isfinite(stop_times).any():
+        t = np.minimum(t, np.asarray(stop_times, dtype=np.float64)[idx][None, :, None])    # (T, K, 1)
+    pred = pos[None] + vel[None] * t
+    ends = movers.patrol_ends
     patrol = np.all(np.isfinite(ends), axis=1)[idx]
     if not patrol.any():
         return pred
+    tp = np.broadcast_to(t, (t.shape[0], len(pos), 1))[:, patrol, 0]                        # (T, P)
     e = ends[idx[patrol]]
     a, b = e[:, 0:2], e[:, 2:4]
     length = np.hypot(*(b - a).T)
@@ -713,7 +775,7 @@ def predict_discs(movers: MovingObstacles | None, pos: np.ndarray, vel: np.ndarr
     lateral = rel - s0[:, None] * u
     vs = np.sum(vel[patrol] * u, axis=1)
     L = np.maximum(length, 1e-9)
-    s = np.mod(s0[None] + vs[None] * t[:, :, 0], 2.0 * L[None])       # (T, P)
+    s = np.mod(s0[None] + vs[None] * tp, 2.0 * L[None])       # (T, P)
     back = s > L[None]
     s_f = np.where(back, 2.0 * L[None] - s, s)
     # heading along the line at time t: the current one, reversed after every odd number of turns
@@ -826,8 +888,23 @@ class _DWABase:
             mvel = np.zeros_like(mvel)
         nk = self.config.steps + self._tail
         times = self.config.dt * np.arange(1, nk + 1)
-        mpred = np.ascontiguousarray(predict_discs(movers, mpos, mvel, times) if predict
+        stops = None
+        if predict and movers is not None and len(movers) and movers.yields.any():
+            stops = yield_stop_times(movers, state, (0.5 * self.vehicle.length, 0.5 * self.vehicle.width),
+                                     float(getattr(self.config, "yield_gap", 0.4)))
+        mpred = np.ascontiguousarray(predict_discs(movers, mpos, mvel, times, stops) if predict
                                      else np.broadcast_to(mpos, (nk,) + mpos.shape))
+        mscale = np.ones(len(mpos))
+        if stops is not None:
+            # a yielding mover standing with the car in its way stays put while the car is there:
+            # the static safety margin is enough (the mover's own margin would freeze a car that is
+            # already inside it — boxed in by discs that wait for it)
+            half = (0.5 * self.vehicle.length, 0.5 * self.vehicle.width)
+            waiting = yielding_in_way(movers, state, half)[0] & (np.hypot(*movers.velocities.T) < 0.05)
+            mscale = np.where(waiting[_disc_layout(movers)[0]], 0.0, 1.0)
+        if stops is not None and np.isfinite(stops).any():
+            # the rest check extrapolates from the last predicted instant: a yielding mover stands there
+            mvel = np.where(np.isfinite(stops)[_disc_layout(movers)[0]][:, None], 0.0, mvel)
         goal3 = np.zeros(3)
         if goal is not None and goal_radius > 0:
             goal3[:2] = np.asarray(goal, dtype=np.float64).reshape(2)
@@ -838,7 +915,8 @@ class _DWABase:
                          grid.blocked, float(grid.resolution), grid.clearance, field, fres, self._offsets,
                          self._disc_radius, float(self.config.safety_margin),
                          np.ascontiguousarray(mpos), np.ascontiguousarray(mvel),
-                         np.ascontiguousarray(mrad), mpred, predict, path, target, goal3, weights, params,
+                         np.ascontiguousarray(mrad), mscale, mpred, predict, path, target, goal3, weights,
+                         params,
                          self.mode, self._traj, self._terms, self._gap, self._adm, self._scores,
                          self._ttc)
         chosen = best

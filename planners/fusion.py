@@ -23,7 +23,13 @@
    at a corner it cannot round: every forward rollout touches an obstacle) backs up — when its
    ``min_speed`` allows reversing — along the admissible reverse rollout of the dynamic window that
    turns it most towards the look-ahead point (or, already inside a safety margin, the one keeping
-   the largest gap), for ``recovery_distance`` m, then replans.
+   the largest gap), for ``recovery_distance`` m, then replans — and when it is stuck a second time
+   where the last recovery started (the way ahead stays blocked: a mover patrolling the corridor,
+   a corner it cannot round), it replans with the next stretch of its path closed, so it takes
+   another way round if there is one (the stuck breaker).
+
+Every replan around marked cells (blockers, sweeps, a closed stretch) is post-processed on the grid
+with those cells blocked, so the smoothing's shortcuts cannot cut back through them.
 
 The planner knows nothing of Gymnasium: :mod:`planners.simulation` runs it on a grid with moving
 discs, and :class:`agents.expert.ExpertPolicy` wraps it for the env.
@@ -38,7 +44,14 @@ import numpy as np
 from numba import njit
 
 from planners.api import METHODS, plan
-from planners.dwa import ClassicDWA, DWAResult, ImprovedDWA, _DWABase, mover_discs
+from planners.dwa import (
+    ClassicDWA,
+    DWAResult,
+    ImprovedDWA,
+    _disc_layout,
+    _DWABase,
+    mover_discs,
+)
 from planners.grid import GridMap
 from planners.obstacles import MovingObstacles
 from planners.vehicle import VehicleParams
@@ -71,7 +84,13 @@ class FusionConfig:
     shortest; a car with a turning radius near the cell size cannot enter them round a corner.
 
     Recovery (only for a car with ``min_speed < 0``): after standing ``recovery_timeout`` s with no
-    stop line, back up ``recovery_distance`` m (see the module docstring); 0 turns it off.
+    stop line, back up ``recovery_distance`` m (see the module docstring); 0 turns it off. The car
+    counts as standing below ``stall_speed`` m/s (a car dithering back and forth at a few cm/s is
+    stalled too). Stuck breaker: when a recovery starts for the ``stuck_recoveries``-th time in a row
+    within ``stuck_radius`` m of where the previous one started (the way ahead stays blocked — typically by a
+    mover patrolling the corridor ahead, or a corner the car cannot round), the replan after backing
+    up closes the next ``stuck_block`` m of the path, so the car takes another way round if there is
+    one at most twice (+5 m) as long; 0 turns it off.
     """
 
     global_method: str = "bja_star"
@@ -94,6 +113,10 @@ class FusionConfig:
     recovery_timeout: float = 3.0
     avoid_narrow: bool = True
     recovery_distance: float = 0.6
+    stuck_recoveries: int = 2
+    stall_speed: float = 0.05
+    stuck_block: float = 5.0
+    stuck_radius: float = 1.5
 
     def __post_init__(self) -> None:
         if self.global_method not in METHODS:
@@ -142,6 +165,15 @@ def _bilinear(arr: np.ndarray, res: float, x: float, y: float) -> float:
 
 
 @njit(cache=True)
+def _field_at(field: np.ndarray, res: float, x: float, y: float) -> float:
+    """Obstacle distance at ``(x, y)``: the interpolated field, but never more than the distance to
+    the map's border (negative outside), so no point is ever pushed off the map."""
+    h, w = field.shape
+    border = min(min(x, w * res - x), min(y, h * res - y))
+    return min(_bilinear(field, res, x, y), border)
+
+
+@njit(cache=True)
 def _relax(pts: np.ndarray, field: np.ndarray, gx: np.ndarray, gy: np.ndarray, res: float,
            clearance: float, iterations: int, push: float, smooth: float, max_step: float) -> None:
     n = pts.shape[0]
@@ -149,7 +181,7 @@ def _relax(pts: np.ndarray, field: np.ndarray, gx: np.ndarray, gy: np.ndarray, r
     for _ in range(iterations):
         for i in range(1, n - 1):
             x, y = pts[i, 0], pts[i, 1]
-            d = _bilinear(field, res, x, y)
+            d = _field_at(field, res, x, y)
             ax = _bilinear(gx, res, x, y)
             ay = _bilinear(gy, res, x, y)
             norm = max(np.hypot(ax, ay), 1e-9)
@@ -162,7 +194,7 @@ def _relax(pts: np.ndarray, field: np.ndarray, gx: np.ndarray, gy: np.ndarray, r
                 sy *= max_step / step
             cx = x + sx
             cy = y + sy
-            if _bilinear(field, res, cx, cy) >= min(d, clearance) - 1e-9:
+            if _field_at(field, res, cx, cy) >= min(d, clearance) - 1e-9:
                 new[i, 0] = cx
                 new[i, 1] = cy
             else:
@@ -316,6 +348,8 @@ class BJADWAPlanner:
         #: metres still to back up in a recovery manoeuvre (0 = driving normally)
         self.reversing = 0.0
         self.recoveries = 0
+        self._stuck_xy: np.ndarray | None = None
+        self._stuck_count = 0
 
     @classmethod
     def classic(cls, grid: GridMap, vehicle: VehicleParams | None = None, dt: float = 0.1,
@@ -339,6 +373,9 @@ class BJADWAPlanner:
         goal = tuple(int(c) for c in self.grid.world_to_cell(goal_xy))
         method = self.config.global_method
         path = None
+        relax_grid = self.grid
+        if extra_blocked is not None:         # the marked cells, but the car's and the goal's stay open
+            relax_grid = _with_free(self.grid.with_blocked(extra_blocked), self.grid.blocked, (start, goal))
         bases = [self._plan_grid, self.grid]
         if self._wide_grid is not None:
             bases.insert(0, self._wide_grid)
@@ -359,9 +396,10 @@ class BJADWAPlanner:
                 if ref.is_free(start) and ref.is_free(goal):
                     if result.length > 1.5 * plan(ref, start, goal, method="astar").length + 2.0:
                         continue
-            path, self.last_sharp_turn = self._post_process(base, result.path)
+            # post-processed on the grid with the extra obstacles too: its shortcuts must not cut
+            # back through the blockers the path was planned around
+            path, self.last_sharp_turn = self._post_process(relax_grid, result.path)
             break
-        relax_grid = self.grid if extra_blocked is None else self.grid.with_blocked(extra_blocked)
         self.global_plan_ms += (time.perf_counter() - t0) * 1e3
         if path is None:
             return None
@@ -374,20 +412,21 @@ class BJADWAPlanner:
             path = resample_polyline(relaxed, min(0.25, 0.5 * self.grid.resolution))
         return path
 
-    def _post_process(self, base: GridMap, cells: np.ndarray) -> tuple[np.ndarray, float]:
-        """Cell path → world polyline (post-processing of paper §2.3 when ``smoothing``) and the
-        largest deflection (rad) of a corner the smoothing had to leave sharp (0 if none)."""
+    def _post_process(self, grid: GridMap, cells: np.ndarray) -> tuple[np.ndarray, float]:
+        """Cell path → world polyline (post-processing of paper §2.3 when ``smoothing``, its line of
+        sight and corner clearance checked on ``grid``) and the largest deflection (rad) of a corner
+        the smoothing had to leave sharp (0 if none)."""
         if self.config.smoothing:
             try:
                 from planners.smoothing import smooth_path
             except ModuleNotFoundError:
                 smooth_path = None
             if smooth_path is not None:
-                res = smooth_path(self.grid, cells, clearance=self._inflation,
+                res = smooth_path(grid, cells, clearance=self._inflation,
                                   max_curvature=self.vehicle.max_curvature)
                 sharp = [abs(c.deflection) for c in res.sharp_corners]
                 return np.asarray(res.path, dtype=np.float64), max(sharp, default=0.0)
-        return self.grid.cell_to_world(cells), 0.0
+        return grid.cell_to_world(cells), 0.0
 
     def set_reference(self, path: np.ndarray) -> None:
         """Track ``path`` ((N, 2) metres) from now on."""
@@ -416,6 +455,8 @@ class BJADWAPlanner:
         self.stall_time = 0.0
         self.reversing = 0.0
         self.recoveries = 0
+        self._stuck_xy: np.ndarray | None = None
+        self._stuck_count = 0
         if reference_path is None:
             reference_path = self.plan_reference(state[:2], self.goal)
             if reference_path is None:   # nothing connects: head straight for the goal
@@ -481,6 +522,10 @@ class BJADWAPlanner:
         car would be there (see :class:`FusionConfig`), or ``None``."""
         cfg = self.config
         pos, vel, rad = mover_discs(movers)
+        if len(pos) and movers.yields.any():
+            # a mover that yields stops for the car in its way: no gap to wait for
+            keep = ~movers.yields[_disc_layout(movers)[0]]
+            pos, vel, rad = pos[keep], vel[keep], rad[keep]
         if len(pos) == 0:
             return None
         s0 = self.progress
@@ -546,36 +591,59 @@ class BJADWAPlanner:
         turn = np.arctan2(ahead[1], ahead[0]) - state[2]
         return abs((turn + np.pi) % (2 * np.pi) - np.pi) <= np.pi / 3
 
-    def _sweep_mask(self, state: np.ndarray, movers: MovingObstacles | None) -> np.ndarray | None:
-        """Cells within reach of the movers' constant-velocity sweeps over ``sweep_horizon`` s
-        (disc radius + half the car's width + ``conflict_lateral``), the car's own cell excepted."""
-        pos, vel, rad = mover_discs(movers)
-        if len(pos) == 0:
-            return None
-        cfg = self.config
+    def _capsule_mask(self, state: np.ndarray, a: np.ndarray, b: np.ndarray,
+                      reach: np.ndarray) -> np.ndarray | None:
+        """Cells whose centre lies within ``reach[i]`` of segment ``a[i]``–``b[i]``, the car's own
+        cell excepted; ``None`` when there are none."""
         res = self.grid.resolution
         mask = np.zeros(self.grid.shape, dtype=bool)
-        reach = rad + 0.5 * self.vehicle.width + cfg.conflict_lateral
-        ends = pos + vel * cfg.sweep_horizon
-        for a, b, r in zip(pos, ends, reach, strict=True):
-            lo = np.floor((np.minimum(a, b) - r) / res).astype(int)
-            hi = np.floor((np.maximum(a, b) + r) / res).astype(int)
+        for p, q, r in zip(a, b, reach, strict=True):
+            lo = np.floor((np.minimum(p, q) - r) / res).astype(int)
+            hi = np.floor((np.maximum(p, q) + r) / res).astype(int)
             lo = np.maximum(lo, 0)
             hi = np.minimum(hi, [self.grid.width - 1, self.grid.height - 1])
             if np.any(hi < lo):
                 continue
             ys, xs = np.mgrid[lo[1]:hi[1] + 1, lo[0]:hi[0] + 1]
             cx, cy = (xs + 0.5) * res, (ys + 0.5) * res
-            d = b - a
+            d = q - p
             l2 = float(d @ d)
             u = (np.zeros_like(cx) if l2 == 0
-                 else np.clip(((cx - a[0]) * d[0] + (cy - a[1]) * d[1]) / l2, 0, 1))
-            near = np.hypot(cx - a[0] - u * d[0], cy - a[1] - u * d[1]) <= r
+                 else np.clip(((cx - p[0]) * d[0] + (cy - p[1]) * d[1]) / l2, 0, 1))
+            near = np.hypot(cx - p[0] - u * d[0], cy - p[1] - u * d[1]) <= r
             mask[ys[near], xs[near]] = True
         car = self.grid.world_to_cell(state[:2])
         if self.grid.in_bounds(car):
             mask[car[1], car[0]] = False
         return mask if mask.any() else None
+
+    def _sweep_mask(self, state: np.ndarray, movers: MovingObstacles | None) -> np.ndarray | None:
+        """Cells within reach of the movers' constant-velocity sweeps over ``sweep_horizon`` s
+        (disc radius + half the car's width + ``conflict_lateral``), the car's own cell excepted."""
+        pos, vel, rad = mover_discs(movers)
+        if len(pos) == 0:
+            return None
+        reach = rad + 0.5 * self.vehicle.width + self.config.conflict_lateral
+        return self._capsule_mask(state, pos, pos + vel * self.config.sweep_horizon, reach)
+
+    def _around_stuck(self, state: np.ndarray) -> np.ndarray | None:
+        """A path that avoids the next ``stuck_block`` m of the reference path (cells within half a
+        cell of it, the car's own cell excepted), if one exists at most twice (+5 m) as long as what
+        is left of the current one; else ``None``."""
+        s_from = self.progress + 0.5
+        s_q = np.arange(s_from, min(s_from + self.config.stuck_block, float(self._s[-1])), 0.25)
+        if len(s_q) < 2:
+            return None
+        pts = np.stack([np.interp(s_q, self._s, self.reference_path[:, 0]),
+                        np.interp(s_q, self._s, self.reference_path[:, 1])], axis=1)
+        mask = self._capsule_mask(state, pts[:-1], pts[1:], np.full(len(pts) - 1, 0.5 * self.grid.resolution))
+        new = None if mask is None else self.plan_reference(state[:2], self.goal, extra_blocked=mask)
+        if new is None:
+            return None
+        length = float(np.hypot(*np.diff(new, axis=0).T).sum())
+        if length > 2.0 * (float(self._s[-1]) - self.progress) + 5.0:
+            return None
+        return new
 
     def step(self, state: np.ndarray, movers: MovingObstacles | None = None) -> FusionStep:
         """One control step: the command ``(v, δ)`` for the car in ``state`` among ``movers``."""
@@ -631,12 +699,20 @@ class BJADWAPlanner:
         held = (result.braking or stopped) and not waiting
         self.blocked_time = self.blocked_time + self.dt if held else 0.0
         command = result.command
-        self.stall_time = self.stall_time + self.dt if stopped and stop is None else 0.0
+        # stalled: (nearly) standing — a car dithering at a few cm/s back and forth counts too
+        creeping = abs(state[3]) < cfg.stall_speed and result.command[0] < cfg.stall_speed
+        self.stall_time = self.stall_time + self.dt if creeping and stop is None else 0.0
         if self.reversing <= 0.0 and (cfg.recovery_distance > 0 and self.vehicle.min_speed < 0
                                       and self.stall_time >= cfg.recovery_timeout):
             self.reversing = cfg.recovery_distance
             self.recoveries += 1
             self.stall_time = 0.0
+            # stuck again where the last recovery started: count it (the way ahead stays blocked)
+            same = (self._stuck_xy is not None
+                    and float(np.hypot(*(state[:2] - self._stuck_xy))) <= cfg.stuck_radius)
+            self._stuck_count = self._stuck_count + 1 if same else 1
+            if not same:
+                self._stuck_xy = state[:2].copy()
         if self.reversing > 0.0:
             back = self._reverse_command(state, result, target)
             if back is None:
@@ -646,7 +722,14 @@ class BJADWAPlanner:
                 self.reversing -= abs(float(state[3])) * self.dt + 1e-3
                 if self.reversing <= 0.0:       # backed up: plan afresh from here
                     self.reversing = 0.0
-                    new = self.plan_reference(state[:2], self.goal)
+                    new = None
+                    if 0 < cfg.stuck_recoveries <= self._stuck_count:
+                        # stuck at the same place again and again: try another way round, with the
+                        # stretch of the path ahead (``stuck_block`` m) closed
+                        new = self._around_stuck(state)
+                        self._stuck_count = 0 if new is not None else self._stuck_count
+                    if new is None:
+                        new = self.plan_reference(state[:2], self.goal)
                     if new is not None:
                         self.set_reference(new)
                         self.replans += 1
@@ -678,6 +761,11 @@ class BJADWAPlanner:
             if not (reverse[k] and (gaps[k] > 0.0 or gaps[k] >= result.clearance[-1] - 1e-9)):
                 return None
             return float(result.commands[k, 0]), float(result.commands[k, 1])
+        # back up decisively: only the reverse speeds of at least half the fastest admissible one
+        # (the slowest samples end closest to where the car stands and would win the cost below,
+        # so the car would creep back at a few cm/s and the manoeuvre would take ten times longer)
+        fastest = float(np.min(result.commands[back, 0]))
+        back = back[result.commands[back, 0] <= 0.5 * fastest]
         end = result.trajectories[back, -1]
         # back onto the reference path, lined up with it: distance to its nearest point plus the
         # heading error against its tangent there (m + 0.3 m/rad)
