@@ -51,6 +51,7 @@ from planners.dwa import (
     _disc_layout,
     _DWABase,
     mover_discs,
+    yielding_in_way,
 )
 from planners.grid import GridMap
 from planners.obstacles import MovingObstacles
@@ -117,6 +118,7 @@ class FusionConfig:
     stall_speed: float = 0.05
     stuck_block: float = 5.0
     stuck_radius: float = 1.5
+    yield_room: bool = True
 
     def __post_init__(self) -> None:
         if self.global_method not in METHODS:
@@ -125,7 +127,7 @@ class FusionConfig:
                 f"choose one of {sorted(METHODS)}")
         for f in fields(self):
             val = getattr(self, f.name)
-            if f.name in ("global_method", "smoothing", "conflict_check", "avoid_narrow") or val is None:
+            if isinstance(val, (bool, str)) or val is None:
                 continue
             if not (np.isfinite(val) and val >= 0):
                 raise ValueError(f"FusionConfig.{f.name} must be finite and >= 0, got {val}")
@@ -645,6 +647,36 @@ class BJADWAPlanner:
             return None
         return new
 
+    def _around_patrol(self, state: np.ndarray, movers: MovingObstacles | None) -> np.ndarray | None:
+        """Make room for a yielding mover: when a mover that yields to the car (``movers.yields``) and
+        patrols a known line (``movers.patrol_ends``) is within ``blocker_range`` with the car in its
+        way, it waits for the car while the car waits for it (a standoff in a shared corridor). A path
+        that keeps off the whole patrol line of every such mover (cells within its radius + half the
+        car's width + ``conflict_lateral`` of the line, the car's own cell excepted), if one exists at
+        most twice (+5 m) as long as what is left of the current one; else ``None``."""
+        if movers is None or len(movers) == 0 or not movers.yields.any():
+            return None
+        half = (0.5 * self.vehicle.length, 0.5 * self.vehicle.width)
+        in_way = yielding_in_way(movers, state, half)[0]
+        near = np.hypot(*(movers.positions - state[:2]).T) - movers.radii <= self.config.blocker_range
+        line = np.all(np.isfinite(movers.patrol_ends), axis=1)
+        k = np.flatnonzero(in_way & near & line)
+        if len(k) == 0:
+            return None
+        ends = movers.patrol_ends[k]
+        reach = movers.radii[k] + 0.5 * self.vehicle.width + self.config.conflict_lateral
+        mask = self._capsule_mask(state, ends[:, 0:2], ends[:, 2:4], reach)
+        if mask is not None:               # the goal stays open (a patrol line may pass it)
+            goal = self.grid.world_to_cell(self.goal)
+            mask[goal[1], goal[0]] = False
+        new = None if mask is None else self.plan_reference(state[:2], self.goal, extra_blocked=mask)
+        if new is None:
+            return None
+        length = float(np.hypot(*np.diff(new, axis=0).T).sum())
+        if length > 2.0 * (float(self._s[-1]) - self.progress) + 5.0:
+            return None
+        return new
+
     def step(self, state: np.ndarray, movers: MovingObstacles | None = None) -> FusionStep:
         """One control step: the command ``(v, δ)`` for the car in ``state`` among ``movers``."""
         t0 = time.perf_counter()
@@ -722,8 +754,9 @@ class BJADWAPlanner:
                 self.reversing -= abs(float(state[3])) * self.dt + 1e-3
                 if self.reversing <= 0.0:       # backed up: plan afresh from here
                     self.reversing = 0.0
-                    new = None
-                    if 0 < cfg.stuck_recoveries <= self._stuck_count:
+                    # a yielding mover waits head-on for the car: keep off its patrol line
+                    new = self._around_patrol(state, movers) if cfg.yield_room else None
+                    if new is None and 0 < cfg.stuck_recoveries <= self._stuck_count:
                         # stuck at the same place again and again: try another way round, with the
                         # stretch of the path ahead (``stuck_block`` m) closed
                         new = self._around_stuck(state)

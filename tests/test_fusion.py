@@ -246,3 +246,32 @@ def test_stuck_breaker_closes_the_way_ahead_and_takes_the_way_round():
     state = np.array([0.5, 0.5, 0.0, 0.0, 0.0])
     planner.reset(state, np.array([2.5, 0.5]))
     assert planner._around_stuck(state) is None               # round the top: > 2x as long
+
+
+def test_makes_room_for_a_yielding_mover_standing_head_on():
+    """A disc that yields to the car stands head-on in a 3 m corridor, waiting for the car on its
+    patrol line down the middle: the planner's way out keeps off the whole patrol line (along a side
+    lane); nothing changes for a disc that does not yield or has the car out of its way, and there is
+    no way out in a one-lane corridor."""
+    from planners.obstacles import MovingObstacles
+
+    g = GridMap.from_ascii("............\n............\n............", 1.0)
+    cfg = FusionConfig(relax_clearance=0.0, plan_inflation=0.0, avoid_narrow=False)
+    planner = BJADWAPlanner(g, VEH, config=cfg)
+    state = np.array([1.5, 1.5, 0.0, 0.0, 0.0])
+    planner.reset(state, np.array([10.5, 1.5]))
+
+    def disc(yields: bool, heading: float = np.pi, y: float = 1.5) -> MovingObstacles:
+        return MovingObstacles([[2.6, y]], [[0.0, 0.0]], [0.3], headings=[heading],
+                               patrol_ends=[[2.0, y, 10.0, y]], yields=[yields])
+
+    around = planner._around_patrol(state, disc(True))
+    assert around is not None and np.allclose(around[-1], [10.5, 1.5])
+    inner = around[(around[:, 0] > 2.6) & (around[:, 0] < 9.4)]
+    assert len(inner) and np.all(np.abs(inner[:, 1] - 1.5) > 0.6)     # off the patrol line
+    assert planner._around_patrol(state, disc(False)) is None            # drives on: no standoff
+    assert planner._around_patrol(state, disc(True, heading=0.0)) is None   # the car is behind it
+    lane = BJADWAPlanner(GridMap.from_ascii("............", 1.0), VEH, config=cfg)
+    state = np.array([1.5, 0.5, 0.0, 0.0, 0.0])
+    lane.reset(state, np.array([10.5, 0.5]))
+    assert lane._around_patrol(state, disc(True, y=0.5)) is None         # one lane: no way round
