@@ -26,7 +26,9 @@
    the largest gap), for ``recovery_distance`` m, then replans — and when it is stuck a second time
    where the last recovery started (the way ahead stays blocked: a mover patrolling the corridor,
    a corner it cannot round), it replans with the next stretch of its path closed, so it takes
-   another way round if there is one (the stuck breaker).
+   another way round if there is one (the stuck breaker). Before that, when a mover that yields to
+   the car stands head-on with the car in its way (each waits for the other), the replan keeps off
+   that mover's whole patrol line, so the car makes room and the mover passes (``yield_room``).
 
 Every replan around marked cells (blockers, sweeps, a closed stretch) is post-processed on the grid
 with those cells blocked, so the smoothing's shortcuts cannot cut back through them.
@@ -91,7 +93,10 @@ class FusionConfig:
     within ``stuck_radius`` m of where the previous one started (the way ahead stays blocked — typically by a
     mover patrolling the corridor ahead, or a corner the car cannot round), the replan after backing
     up closes the next ``stuck_block`` m of the path, so the car takes another way round if there is
-    one at most twice (+5 m) as long; 0 turns it off.
+    one at most twice (+5 m) as long; 0 turns it off. ``yield_room``: the replan after backing up
+    first keeps off the patrol line (``MovingObstacles.patrol_ends``) of every mover that yields to
+    the car (``MovingObstacles.yields``), stands within ``blocker_range`` and has the car in its way,
+    if such a path is at most twice (+5 m) as long (:meth:`BJADWAPlanner._around_patrol`).
     """
 
     global_method: str = "bja_star"
@@ -628,6 +633,17 @@ class BJADWAPlanner:
         reach = rad + 0.5 * self.vehicle.width + self.config.conflict_lateral
         return self._capsule_mask(state, pos, pos + vel * self.config.sweep_horizon, reach)
 
+    def _detour_within(self, state: np.ndarray, mask: np.ndarray | None) -> np.ndarray | None:
+        """A path with the ``mask`` cells blocked, if one exists at most twice (+5 m) as long as what
+        is left of the current one; else ``None``."""
+        new = None if mask is None else self.plan_reference(state[:2], self.goal, extra_blocked=mask)
+        if new is None:
+            return None
+        length = float(np.hypot(*np.diff(new, axis=0).T).sum())
+        if length > 2.0 * (float(self._s[-1]) - self.progress) + 5.0:
+            return None
+        return new
+
     def _around_stuck(self, state: np.ndarray) -> np.ndarray | None:
         """A path that avoids the next ``stuck_block`` m of the reference path (cells within half a
         cell of it, the car's own cell excepted), if one exists at most twice (+5 m) as long as what
@@ -639,13 +655,7 @@ class BJADWAPlanner:
         pts = np.stack([np.interp(s_q, self._s, self.reference_path[:, 0]),
                         np.interp(s_q, self._s, self.reference_path[:, 1])], axis=1)
         mask = self._capsule_mask(state, pts[:-1], pts[1:], np.full(len(pts) - 1, 0.5 * self.grid.resolution))
-        new = None if mask is None else self.plan_reference(state[:2], self.goal, extra_blocked=mask)
-        if new is None:
-            return None
-        length = float(np.hypot(*np.diff(new, axis=0).T).sum())
-        if length > 2.0 * (float(self._s[-1]) - self.progress) + 5.0:
-            return None
-        return new
+        return self._detour_within(state, mask)
 
     def _around_patrol(self, state: np.ndarray, movers: MovingObstacles | None) -> np.ndarray | None:
         """Make room for a yielding mover: when a mover that yields to the car (``movers.yields``) and
@@ -669,13 +679,7 @@ class BJADWAPlanner:
         if mask is not None:               # the goal stays open (a patrol line may pass it)
             goal = self.grid.world_to_cell(self.goal)
             mask[goal[1], goal[0]] = False
-        new = None if mask is None else self.plan_reference(state[:2], self.goal, extra_blocked=mask)
-        if new is None:
-            return None
-        length = float(np.hypot(*np.diff(new, axis=0).T).sum())
-        if length > 2.0 * (float(self._s[-1]) - self.progress) + 5.0:
-            return None
-        return new
+        return self._detour_within(state, mask)
 
     def step(self, state: np.ndarray, movers: MovingObstacles | None = None) -> FusionStep:
         """One control step: the command ``(v, δ)`` for the car in ``state`` among ``movers``."""
