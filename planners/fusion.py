@@ -95,7 +95,7 @@ class FusionConfig:
     up closes the next ``stuck_block`` m of the path, so the car takes another way round if there is
     one at most twice (+5 m) as long; 0 turns it off. ``yield_room``: the replan after backing up
     first keeps off the patrol line (``MovingObstacles.patrol_ends``) of every mover that yields to
-    the car (``MovingObstacles.yields``), stands within ``blocker_range`` and has the car in its way,
+    the car (``MovingObstacles.yields``), is within ``blocker_range`` and has the car in its way,
     if such a path is at most twice (+5 m) as long (:meth:`BJADWAPlanner._around_patrol`).
     """
 
