@@ -32,6 +32,10 @@ import numpy as np
 
 from agents.training import actor_parameters, build_model, make_env, set_torch_threads
 
+#: behaviour-cloning losses: deterministic action by mean-squared error or absolute error, or the
+#: Gaussian's negative log-likelihood (mean and std)
+BC_LOSSES = ("mse", "l1", "nll")
+
 #: observations: one array ``[N, ...]``, or for a ``Dict`` observation space a dict of them
 Observations = np.ndarray | dict[str, np.ndarray]
 
@@ -129,6 +133,16 @@ class Demonstrations:
     @property
     def success_rate(self) -> float:
         return float(np.mean(self.successes)) if self.n_episodes else float("nan")
+
+    def keyframe_weights(self, strength: float) -> np.ndarray:
+        """``[N]`` sample weights ``1 + strength · Σ_j |a_t,j − a_{t−1},j|`` (0 change at an
+        episode's first step), scaled to mean 1: larger where the expert changed its action."""
+        change = np.zeros(self.n_steps)
+        if self.n_steps > 1:
+            change[1:] = np.abs(np.diff(self.actions.reshape(self.n_steps, -1), axis=0)).sum(axis=1)
+        change[self.episode_starts] = 0.0
+        w = 1.0 + float(strength) * change
+        return w / w.mean()
 
     def episode_index(self) -> np.ndarray:
         """``[N]`` the episode each step belongs to."""
@@ -310,22 +324,31 @@ def collect_demonstrations(env_id: str, n_episodes: int, seed: int = 0, config: 
     )
 
 
-def _bc_loss(model, algo: str, loss: str, obs, actions):
-    """Per-batch imitation loss of the SB3 policy on (obs, expert actions)."""
-    import torch
-
+def _bc_loss(model, algo: str, loss: str, obs, actions, weights=None):
+    """Imitation loss of the SB3 policy on (obs, expert actions): the mean over the batch, or the
+    ``weights``-weighted mean."""
     policy = model.policy
     if algo == "ppo":
         dist = policy.get_distribution(obs)
+        per_sample = (-dist.log_prob(actions) if loss == "nll"
+                      else _point_loss(loss, dist.distribution.mean, actions))
+    else:
+        actor = policy.actor
         if loss == "nll":
-            return -dist.log_prob(actions).mean()
-        return torch.mean((dist.distribution.mean - actions) ** 2)
-    actor = policy.actor
-    if loss == "nll":
-        mean, log_std, kwargs = actor.get_action_dist_params(obs)
-        dist = actor.action_dist.proba_distribution(mean, log_std, **kwargs)
-        return -dist.log_prob(actions.clamp(-0.999, 0.999)).mean()
-    return torch.mean((actor(obs, deterministic=True) - actions) ** 2)
+            mean, log_std, kwargs = actor.get_action_dist_params(obs)
+            dist = actor.action_dist.proba_distribution(mean, log_std, **kwargs)
+            per_sample = -dist.log_prob(actions.clamp(-0.999, 0.999))
+        else:
+            per_sample = _point_loss(loss, actor(obs, deterministic=True), actions)
+    return per_sample.mean() if weights is None else (per_sample * weights).sum() / weights.sum()
+
+
+def _point_loss(loss: str, predicted, actions):
+    """Per-sample deterministic-action loss: "mse" fits the conditional mean of the expert's
+    actions, "l1" their conditional median (which, where the expert's choice is bimodal, stays
+    with the more frequent mode instead of averaging the two)."""
+    err = predicted - actions
+    return (err.abs() if loss == "l1" else err ** 2).mean(dim=-1)
 
 
 def _value_loss(model, obs, targets):
@@ -337,7 +360,8 @@ def _value_loss(model, obs, targets):
 def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo", epochs: int = 50,
                     seed: int = 0, env=None, batch_size: int = 256, learning_rate: float = 1e-3,
                     held_out: float = 0.1, loss: str = "mse", log_std_init: float = -1.6,
-                    value_pretrain: bool = True, hyperparams: dict[str, Any] | None = None,
+                    value_pretrain: bool = True, keyframe_weight: float = 0.0,
+                    hyperparams: dict[str, Any] | None = None,
                     torch_threads: int | None = 1, device: str = "cpu", verbose: int = 0):
     """Train an SB3 ``algo`` policy network to imitate ``demos``; return the SB3 model.
 
@@ -352,6 +376,11 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
         log_std_init: PPO with ``loss="mse"``: the log-std set after cloning (−1.6 ≈ σ 0.2 in
             the [-1, 1] action units), small enough that fine-tuning starts near the clone.
         value_pretrain: PPO: also fit the value head to discounted returns-to-go (γ of the model).
+        keyframe_weight: weight each sample by ``1 + keyframe_weight · Σ|a_t − a_{t−1}|`` (the
+            expert's action change since its previous step; :meth:`Demonstrations.keyframe_weights`),
+            so the rare steps where the expert changes its mind — stop for traffic, go into a
+            gap — weigh more than the long stretches of steady driving or waiting (keyframe
+            weighting, Wen et al. 2021, against the "copycat" inertia of plain cloning); 0 = none.
         hyperparams: SB3 constructor overrides (e.g. ``policy_kwargs``), as in :func:`agents.train`.
         torch_threads: ``torch.set_num_threads`` (None: torch's default).
 
@@ -363,8 +392,8 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
 
     if isinstance(demos, str | os.PathLike):
         demos = Demonstrations.load(demos)
-    if loss not in ("mse", "nll"):
-        raise ValueError(f"unknown loss {loss!r}: choose 'mse' or 'nll'")
+    if loss not in BC_LOSSES:
+        raise ValueError(f"unknown loss {loss!r}: choose one of {', '.join(BC_LOSSES)}")
     if not isinstance(epochs, int | np.integer) or epochs < 1:
         raise ValueError(f"epochs must be a positive integer, got {epochs!r}")
     algo = algo.lower() if isinstance(algo, str) else algo
@@ -393,10 +422,14 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
     def tensors(d: Demonstrations):
         # SAC's squashed actor works in [-1, 1]: scale the expert's actions into those units
         actions = policy.scale_action(d.actions) if algo == "sac" else d.actions
+        weights = d.keyframe_weights(keyframe_weight) if keyframe_weight else None
         return (policy.obs_to_tensor(d.observations)[0],
-                torch.as_tensor(actions, dtype=torch.float32, device=dev))
+                torch.as_tensor(actions, dtype=torch.float32, device=dev),
+                None if weights is None else torch.as_tensor(weights, dtype=torch.float32, device=dev))
 
-    obs_t, act_t = tensors(train_demos)
+    if not (np.isfinite(keyframe_weight) and keyframe_weight >= 0):
+        raise ValueError(f"keyframe_weight must be >= 0, got {keyframe_weight!r}")
+    obs_t, act_t, w_t = tensors(train_demos)
     val = tensors(val_demos) if val_demos is not None and val_demos.n_steps else None
     if algo == "ppo":
         actor_params = actor_parameters(model, include_log_std=loss == "nll")
@@ -408,10 +441,10 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
                                "n_train_steps": obs_len(obs_t),
                                "n_val_steps": 0 if val is None else obs_len(val[0])}
 
-    def evaluate_split(obs, act) -> tuple[float, float]:
+    def evaluate_split(obs, act, weights) -> tuple[float, float]:
         """(validation loss, MSE of the deterministic env actions against the expert's)."""
         with torch.no_grad():
-            l_val = float(_bc_loss(model, algo, loss, obs, act))
+            l_val = float(_bc_loss(model, algo, loss, obs, act, weights))
         pred, _ = model.predict(val_demos.observations, deterministic=True)
         return l_val, float(np.mean((pred - val_demos.actions) ** 2))
 
@@ -421,7 +454,8 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
         total, count = 0.0, 0
         for i in range(0, len(perm), batch_size):
             idx = perm[i:i + batch_size]
-            batch_loss = _bc_loss(model, algo, loss, obs_take(obs_t, idx), act_t[idx])
+            batch_loss = _bc_loss(model, algo, loss, obs_take(obs_t, idx), act_t[idx],
+                                  None if w_t is None else w_t[idx])
             optimiser.zero_grad()
             batch_loss.backward()
             optimiser.step()
@@ -441,7 +475,7 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
         if verbose:
             print(f"BC epoch {epoch + 1}/{epochs}: train {history['train_loss'][-1]:.5f} val {l_val:.5f}")
     policy.load_state_dict(best_state)
-    if algo == "ppo" and loss == "mse":
+    if algo == "ppo" and loss != "nll":
         with torch.no_grad():
             policy.log_std.fill_(float(log_std_init))
     if algo == "ppo" and value_pretrain:
@@ -476,53 +510,111 @@ def _pretrain_value(model, demos: Demonstrations, epochs: int, batch_size: int, 
     return history
 
 
-def dagger(env_id: str, n_episodes: int, rounds: int = 2, seed: int = 0, config: dict[str, Any] | None = None,
-           expert=None, algo: str = "ppo", epochs: int = 50, initial_fraction: float = 0.5,
-           keep: str = "last", verbose: int = 0, **bc_kwargs: Any):
+def clone_success(model, env_id: str, n_episodes: int, seed: int,
+                  config: dict[str, Any] | None = None) -> float:
+    """Closed-loop success rate (``info["is_success"]`` at the end) of ``model`` driving alone,
+    deterministically, on episodes ``reset(seed=seed + i)``; no expert labels, so these episodes do
+    not count towards a demonstration budget."""
+    env = make_env(env_id, config)
+    successes = []
+    try:
+        for i in range(int(n_episodes)):
+            obs, _ = env.reset(seed=int(seed) + i)
+            done, info = False, {}
+            while not done:
+                action, _ = model.predict(obs, deterministic=True)
+                obs, _, terminated, truncated, info = env.step(action)
+                done = terminated or truncated
+            successes.append(bool(info.get("is_success", False)))
+    finally:
+        env.close()
+    return float(np.mean(successes))
+
+
+def dagger(env_id: str, n_episodes: int, rounds: int | list[int] = 2, seed: int = 0,
+           config: dict[str, Any] | None = None, expert=None, algo: str = "ppo", epochs: int = 50,
+           initial_fraction: float = 0.5, keep: str = "last", select_episodes: int = 0,
+           select_seed: int = 1000, action_noise: float = 0.0, verbose: int = 0, **bc_kwargs: Any):
     """Behaviour cloning with DAgger (Ross et al. 2011): a budget of ``n_episodes`` expert-labelled
-    episodes, the first ``initial_fraction`` of them driven by the expert, the rest split over
-    ``rounds`` rounds driven by the current clone (every visited state labelled by the expert);
-    the clone is retrained on the aggregate after each round.
+    episodes, the first ``initial_fraction`` of them driven by the expert (with DART noise
+    ``action_noise``, if any), the rest split over ``rounds`` rounds driven by the current clone
+    (every visited state labelled by the expert); the clone is retrained on the aggregate after
+    each round. ``rounds`` is a count (the rest split evenly) or a list of episodes per round.
 
-    ``keep="last"`` returns the clone trained on all the data; ``keep="best"`` returns the iterate
-    whose own DAgger episodes reached the goal most often (later wins ties) — the usual DAgger
-    choice, since a clone's closed-loop success varies a lot between iterates — and skips training
-    a final, unmeasured clone.
+    ``keep="last"`` returns the clone trained on all the data. ``keep="best"`` returns the best
+    iterate (later wins ties), since a clone's closed-loop success varies a lot between iterates:
 
-    Returns ``(model, demonstrations)``; ``model.bc_history["rounds"]`` lists the steps and the
-    driving clone's success rate (on its own driven episodes) per round, and ``"selected"`` which
-    iterate was returned. ``bc_kwargs`` go to :func:`behaviour_clone`.
+    * with ``select_episodes > 0``, every iterate, the final one included, drives
+      ``select_episodes`` episodes alone on seeds ``select_seed + i`` (disjoint from the
+      demonstrations' ``seed + i``; keep them disjoint from the seeds you report on too), and the
+      best success rate there wins — an honest selection that costs no expert labels;
+    * otherwise the iterate whose own DAgger episodes reached the goal most often (no final clone
+      is trained, since it would go unmeasured).
+
+    Returns ``(model, demonstrations)``; ``model.bc_history["rounds"]`` lists the episodes, steps,
+    the driving clone's success rate on its own episodes and (with selection) each iterate's
+    ``select_success`` per round; ``"selected"`` is the iterate returned. ``bc_kwargs`` go to
+    :func:`behaviour_clone`.
     """
-    if rounds < 0:
-        raise ValueError(f"rounds must be >= 0, got {rounds}")
     if keep not in ("last", "best"):
         raise ValueError(f"keep must be 'last' or 'best', got {keep!r}")
-    n_first = max(1, int(round(initial_fraction * n_episodes))) if rounds else int(n_episodes)
-    per_round = [(n_episodes - n_first) // rounds + (1 if r < (n_episodes - n_first) % rounds else 0)
-                 for r in range(rounds)] if rounds else []
-    parts = [collect_demonstrations(env_id, n_first, seed=seed, config=config, policy=expert)]
-    model = behaviour_clone(parts[0], algo=algo, epochs=epochs, seed=seed, **bc_kwargs)
+    if not isinstance(n_episodes, int | np.integer) or n_episodes < 1:
+        raise ValueError(f"n_episodes must be a positive integer, got {n_episodes!r}")
+    if select_episodes < 0:
+        raise ValueError(f"select_episodes must be >= 0, got {select_episodes}")
+    if isinstance(rounds, int | np.integer):
+        if rounds < 0:
+            raise ValueError(f"rounds must be >= 0, got {rounds}")
+        n_first = max(1, int(round(initial_fraction * n_episodes))) if rounds else int(n_episodes)
+        rest = int(n_episodes) - n_first
+        per_round = [rest // rounds + (1 if r < rest % rounds else 0) for r in range(rounds)]
+    else:
+        per_round = [int(n) for n in rounds]
+        if any(n < 1 for n in per_round):
+            raise ValueError(f"rounds: every round needs at least one episode, got {list(rounds)}")
+        n_first = int(n_episodes) - sum(per_round)
+        if n_first < 1:
+            raise ValueError(f"rounds {per_round} leave no expert-driven episodes of the {n_episodes}")
+    per_round = [n for n in per_round if n > 0]
+    select = keep == "best" and select_episodes > 0
+    parts = [collect_demonstrations(env_id, n_first, seed=seed, config=config, policy=expert,
+                                    action_noise=action_noise)]
     log = [{"round": 0, "episodes": n_first, "steps": parts[0].n_steps,
             "driver_success": parts[0].success_rate}]
     next_seed = seed + n_first
-    measured: list[tuple[float, int, Any]] = []  # (own-episode success, iterate, model)
-    active = [n for n in per_round if n > 0]
-    for r, n in enumerate(active, start=1):
-        part = collect_demonstrations(env_id, n, seed=next_seed, config=config, policy=expert, driver=model)
-        next_seed += n
-        parts.append(part)
-        measured.append((part.success_rate, r - 1, model))
-        log.append({"round": r, "episodes": n, "steps": part.n_steps, "driver_success": part.success_rate})
-        if verbose:
-            print(f"DAgger round {r}: clone succeeded in {part.success_rate:.0%} of {n} episodes", flush=True)
-        if keep == "best" and r == len(active):
+    measured: list[tuple[float, int, Any]] = []  # (closed-loop success, iterate, model)
+    model = None
+    for r in range(len(per_round) + 1):
+        if r == len(per_round) and keep == "best" and not select and measured:
             break  # the final aggregate clone would go unmeasured
         model = behaviour_clone(Demonstrations.concatenate(parts), algo=algo, epochs=epochs, seed=seed,
                                 **bc_kwargs)
+        if select:
+            score = clone_success(model, env_id, select_episodes, select_seed, config)
+            log[r]["select_success"] = score
+            measured.append((score, r, model))
+            if verbose:
+                print(f"DAgger iterate {r}: {score:.0%} success on the {select_episodes} selection episodes",
+                      flush=True)
+        if r == len(per_round):
+            break
+        n = per_round[r]
+        part = collect_demonstrations(env_id, n, seed=next_seed, config=config, policy=expert, driver=model)
+        next_seed += n
+        parts.append(part)
+        if not select:
+            measured.append((part.success_rate, r, model))
+        log.append({"round": r + 1, "episodes": n, "steps": part.n_steps,
+                    "driver_success": part.success_rate})
+        if verbose:
+            print(f"DAgger round {r + 1}: clone succeeded in {part.success_rate:.0%} of {n} episodes",
+                  flush=True)
     demos = Demonstrations.concatenate(parts)
-    selected = len(active)
+    selected = len(per_round)
     if keep == "best" and measured:
         _, selected, model = max(measured, key=lambda m: (m[0], m[1]))
     model.bc_history["rounds"] = log
     model.bc_history["selected"] = selected
+    model.bc_history["selection"] = ({"episodes": int(select_episodes), "seed": int(select_seed)} if select
+                                     else "driver_success" if keep == "best" else None)
     return model, demos
