@@ -92,6 +92,7 @@ class Demonstrations:
         successes: ``[E]`` bool, ``info["is_success"]`` at the episode's end.
         seeds: ``[E]`` int64, the ``reset(seed=...)`` of each episode.
         env_id, config: what the demonstrations were recorded on.
+        frames: observations stacked over this many steps (:mod:`bjadwa_env.wrappers`; 1 = none).
     """
 
     observations: Observations
@@ -104,6 +105,7 @@ class Demonstrations:
     env_id: str
     config: dict[str, Any] | None = None
     meta: dict[str, Any] = field(default_factory=dict)
+    frames: int = 1
 
     def __post_init__(self) -> None:
         n, e = obs_len(self.observations), len(self.episode_starts)
@@ -171,7 +173,7 @@ class Demonstrations:
             episode_starts=np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
             if len(episodes) else np.zeros(0, dtype=np.int64),
             returns=self.returns[episodes], successes=self.successes[episodes], seeds=self.seeds[episodes],
-            env_id=self.env_id, config=self.config, meta=dict(self.meta),
+            env_id=self.env_id, config=self.config, meta=dict(self.meta), frames=self.frames,
         )
 
     @classmethod
@@ -179,6 +181,9 @@ class Demonstrations:
         """One set from several (same env and spaces), e.g. DAgger's aggregated rounds."""
         if not parts:
             raise ValueError("concatenate needs at least one Demonstrations")
+        if len({p.frames for p in parts}) > 1:
+            frames = sorted({p.frames for p in parts})
+            raise ValueError(f"cannot concatenate demonstrations recorded with {frames} stacked frames")
         offsets = np.cumsum([0] + [p.n_steps for p in parts[:-1]])
         return cls(
             observations=obs_concat([p.observations for p in parts]),
@@ -190,7 +195,7 @@ class Demonstrations:
             successes=np.concatenate([p.successes for p in parts]),
             seeds=np.concatenate([p.seeds for p in parts]),
             env_id=parts[0].env_id, config=parts[0].config,
-            meta={"parts": [p.meta for p in parts]},
+            meta={"parts": [p.meta for p in parts]}, frames=parts[0].frames,
         )
 
     def split(self, held_out: float, seed: int = 0) -> tuple[Demonstrations, Demonstrations]:
@@ -207,7 +212,8 @@ class Demonstrations:
         """Write a compressed ``.npz`` of plain arrays (loads without unpickling)."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        header = json.dumps({"env_id": self.env_id, "config": self.config, "meta": self.meta}, default=str)
+        header = json.dumps({"env_id": self.env_id, "config": self.config, "meta": self.meta,
+                             "frames": self.frames}, default=str)
         obs = ({f"observations.{k}": v for k, v in self.observations.items()}
                if isinstance(self.observations, dict) else {"observations": self.observations})
         np.savez_compressed(path, **obs, actions=self.actions, rewards=self.rewards,
@@ -235,7 +241,8 @@ class Demonstrations:
             return cls(observations=obs, actions=data["actions"], rewards=data["rewards"],
                        episode_starts=data["episode_starts"], returns=data["returns"],
                        successes=data["successes"], seeds=data["seeds"], env_id=header["env_id"],
-                       config=header.get("config"), meta=header.get("meta", {}))
+                       config=header.get("config"), meta=header.get("meta", {}),
+                       frames=int(header.get("frames", 1)))
 
 
 def _resolve_policy(policy, env):
@@ -254,7 +261,7 @@ def _resolve_policy(policy, env):
 
 def collect_demonstrations(env_id: str, n_episodes: int, seed: int = 0, config: dict[str, Any] | None = None,
                            policy=None, deterministic: bool = True, action_noise: float = 0.0,
-                           driver=None, driver_fraction: float = 1.0) -> Demonstrations:
+                           driver=None, driver_fraction: float = 1.0, frames: int = 1) -> Demonstrations:
     """Record ``n_episodes`` episodes of ``policy`` (default: ``ExpertPolicy``) on ``env_id``.
 
     Episode ``i`` starts from ``env.reset(seed=seed + i)``, so the same arguments give the same
@@ -272,6 +279,9 @@ def collect_demonstrations(env_id: str, n_episodes: int, seed: int = 0, config: 
       executed instead of the label on a ``driver_fraction`` of the steps (drawn per step).
     The noise and the mixing draw from ``np.random.default_rng(seed)``, so they are reproducible.
     ``successes`` and ``returns`` then describe the executed (perturbed) episodes.
+
+    ``frames > 1`` records the observations of the last ``frames`` steps stacked
+    (:class:`bjadwa_env.wrappers.FrameStack`), for a policy with that memory.
     """
     if not isinstance(n_episodes, int | np.integer) or n_episodes < 1:
         raise ValueError(f"n_episodes must be a positive integer, got {n_episodes!r}")
@@ -279,7 +289,7 @@ def collect_demonstrations(env_id: str, n_episodes: int, seed: int = 0, config: 
         raise ValueError(f"action_noise must be >= 0, got {action_noise!r}")
     if not 0.0 <= driver_fraction <= 1.0:
         raise ValueError(f"driver_fraction must be in [0, 1], got {driver_fraction!r}")
-    env = make_env(env_id, config)
+    env = make_env(env_id, config, frames)
     rng = np.random.default_rng(int(seed))
     low, high = env.action_space.low, env.action_space.high
     try:
@@ -316,7 +326,7 @@ def collect_demonstrations(env_id: str, n_episodes: int, seed: int = 0, config: 
         rewards=np.asarray(rew_rows, np.float32),
         episode_starts=np.asarray(starts, np.int64), returns=np.asarray(returns, np.float64),
         successes=np.asarray(successes, bool), seeds=np.arange(int(seed), int(seed) + int(n_episodes)),
-        env_id=env_id, config=config,
+        env_id=env_id, config=config, frames=int(frames),
         meta={"policy": type(actor).__name__, "deterministic": deterministic, "wall_s": wall,
               "action_noise": float(action_noise),
               "driver": None if driver is None else type(driver).__name__,
@@ -400,7 +410,7 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
     set_torch_threads(torch_threads)
     torch.manual_seed(int(seed))
     own_env = env is None
-    env = make_env(demos.env_id, demos.config) if own_env else env
+    env = make_env(demos.env_id, demos.config, demos.frames) if own_env else env
     try:
         model = build_model(algo, env, seed=seed, hyperparams=hyperparams, device=device)
     finally:
@@ -482,6 +492,7 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
         history["value_loss"] = _pretrain_value(model, train_demos, epochs, batch_size, learning_rate, gen)
     policy.set_training_mode(False)
     model.bc_history = history
+    model.bjadwa_frames = int(demos.frames)
     return model
 
 
@@ -511,11 +522,11 @@ def _pretrain_value(model, demos: Demonstrations, epochs: int, batch_size: int, 
 
 
 def clone_success(model, env_id: str, n_episodes: int, seed: int,
-                  config: dict[str, Any] | None = None) -> float:
+                  config: dict[str, Any] | None = None, frames: int = 1) -> float:
     """Closed-loop success rate (``info["is_success"]`` at the end) of ``model`` driving alone,
     deterministically, on episodes ``reset(seed=seed + i)``; no expert labels, so these episodes do
     not count towards a demonstration budget."""
-    env = make_env(env_id, config)
+    env = make_env(env_id, config, frames)
     successes = []
     try:
         for i in range(int(n_episodes)):
@@ -534,12 +545,14 @@ def clone_success(model, env_id: str, n_episodes: int, seed: int,
 def dagger(env_id: str, n_episodes: int, rounds: int | list[int] = 2, seed: int = 0,
            config: dict[str, Any] | None = None, expert=None, algo: str = "ppo", epochs: int = 50,
            initial_fraction: float = 0.5, keep: str = "last", select_episodes: int = 0,
-           select_seed: int = 1000, action_noise: float = 0.0, verbose: int = 0, **bc_kwargs: Any):
+           select_seed: int = 1000, action_noise: float = 0.0, frames: int = 1, verbose: int = 0,
+           **bc_kwargs: Any):
     """Behaviour cloning with DAgger (Ross et al. 2011): a budget of ``n_episodes`` expert-labelled
     episodes, the first ``initial_fraction`` of them driven by the expert (with DART noise
     ``action_noise``, if any), the rest split over ``rounds`` rounds driven by the current clone
     (every visited state labelled by the expert); the clone is retrained on the aggregate after
     each round. ``rounds`` is a count (the rest split evenly) or a list of episodes per round.
+    ``frames > 1``: the clone sees that many stacked observations (:mod:`bjadwa_env.wrappers`).
 
     ``keep="last"`` returns the clone trained on all the data. ``keep="best"`` returns the best
     iterate (later wins ties), since a clone's closed-loop success varies a lot between iterates:
@@ -578,7 +591,7 @@ def dagger(env_id: str, n_episodes: int, rounds: int | list[int] = 2, seed: int 
     per_round = [n for n in per_round if n > 0]
     select = keep == "best" and select_episodes > 0
     parts = [collect_demonstrations(env_id, n_first, seed=seed, config=config, policy=expert,
-                                    action_noise=action_noise)]
+                                    action_noise=action_noise, frames=frames)]
     log = [{"round": 0, "episodes": n_first, "steps": parts[0].n_steps,
             "driver_success": parts[0].success_rate}]
     next_seed = seed + n_first
@@ -590,7 +603,7 @@ def dagger(env_id: str, n_episodes: int, rounds: int | list[int] = 2, seed: int 
         model = behaviour_clone(Demonstrations.concatenate(parts), algo=algo, epochs=epochs, seed=seed,
                                 **bc_kwargs)
         if select:
-            score = clone_success(model, env_id, select_episodes, select_seed, config)
+            score = clone_success(model, env_id, select_episodes, select_seed, config, frames)
             log[r]["select_success"] = score
             measured.append((score, r, model))
             if verbose:
@@ -599,7 +612,8 @@ def dagger(env_id: str, n_episodes: int, rounds: int | list[int] = 2, seed: int 
         if r == len(per_round):
             break
         n = per_round[r]
-        part = collect_demonstrations(env_id, n, seed=next_seed, config=config, policy=expert, driver=model)
+        part = collect_demonstrations(env_id, n, seed=next_seed, config=config, policy=expert, driver=model,
+                                      frames=frames)
         next_seed += n
         parts.append(part)
         if not select:

@@ -64,3 +64,36 @@ def resolve_policy(spec: Any, env: Any) -> Any:
         return policy
     raise ValueError(f"cannot make a policy from {type(spec).__name__}: give 'expert', 'classic', a .zip "
                      "path, an object with predict() or a factory env -> policy")
+
+
+class FrameStackPolicy:
+    """A model trained on stacked frames (:mod:`bjadwa_env.wrappers`) driving an env that gives
+    single observations: it keeps the :class:`bjadwa_env.wrappers.ObservationHistory` itself.
+
+    ``predict`` follows stable-baselines3's signature for one env (unbatched observations): an
+    ``episode_start`` that is true (or the first call) starts a new history at ``obs``. The
+    wrapped model is ``.model``.
+    """
+
+    def __init__(self, model: Any, observation_space: Any) -> None:
+        from bjadwa_env.wrappers import ObservationHistory
+
+        self.model = model
+        self.frames = int(getattr(model, "bjadwa_frames", 1))
+        self.history = ObservationHistory(observation_space, self.frames)
+        self.observation_space = observation_space
+        self.action_space = model.action_space
+        self._started = False
+
+    def reset(self) -> None:
+        """Forget the episode (the next ``predict`` starts a new history)."""
+        self._started = False
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[Any, Any]:
+        import numpy as np
+
+        start = not self._started or (episode_start is not None and bool(np.any(episode_start)))
+        stacked = self.history.reset(observation) if start else self.history.push(observation)
+        self._started = True
+        return self.model.predict(stacked, state=state, deterministic=deterministic)[0], state

@@ -80,20 +80,29 @@ def ensure_registered(env_id: str) -> None:
         import bjadwa_env  # noqa: F401  (registers the ids)
 
 
-def make_env(env_id: str, config: dict[str, Any] | None = None, **kwargs: Any) -> gym.Env:
-    """``gym.make(env_id, config=config, **kwargs)`` with the bjadwa ids registered first.
+def make_env(env_id: str, config: dict[str, Any] | None = None, frames: int = 1, **kwargs: Any) -> gym.Env:
+    """``gym.make(env_id, config=config, **kwargs)`` with the bjadwa ids registered first, wrapped
+    in :class:`bjadwa_env.wrappers.FrameStack` when ``frames > 1``.
 
     ``config`` is passed only when given, so built-in Gymnasium envs (which take no ``config``)
     work too. Module-level, hence picklable for ``SubprocVecEnv`` workers.
     """
+    from bjadwa_env.wrappers import stack_frames
+
     ensure_registered(env_id)
     if config is not None:
         kwargs["config"] = copy.deepcopy(config)
-    return gym.make(env_id, **kwargs)
+    return stack_frames(gym.make(env_id, **kwargs), frames)
+
+
+def model_frames(model) -> int:
+    """How many stacked observation frames ``model`` was trained on (1 unless set by
+    :func:`agents.imitation.behaviour_clone` or :func:`train` with ``frames > 1``)."""
+    return int(getattr(model, "bjadwa_frames", 1))
 
 
 def make_vec_env(env_id: str, n_envs: int, seed: int, config: dict[str, Any] | None = None,
-                 monitor_dir: str | None = None, vec_env: str = "subproc"):
+                 monitor_dir: str | None = None, vec_env: str = "subproc", frames: int = 1):
     """SB3 vectorised env: ``SubprocVecEnv`` for ``n_envs > 1``, ``DummyVecEnv`` for one.
 
     ``vec_env="dummy"`` steps several envs in this process instead: faster when one env step
@@ -109,7 +118,7 @@ def make_vec_env(env_id: str, n_envs: int, seed: int, config: dict[str, Any] | N
         raise ValueError(f"n_envs must be a positive integer, got {n_envs!r}")
     if vec_env not in ("subproc", "dummy"):
         raise ValueError(f"unknown vec_env {vec_env!r}: choose 'subproc' or 'dummy'")
-    factory = functools.partial(make_env, env_id, config)
+    factory = functools.partial(make_env, env_id, config, frames)
     return sb3_make_vec_env(
         factory, n_envs=int(n_envs), seed=int(seed), monitor_dir=monitor_dir,
         vec_env_cls=SubprocVecEnv if n_envs > 1 and vec_env == "subproc" else DummyVecEnv,
@@ -203,7 +212,7 @@ def train(algo: str, env_id: str, total_timesteps: int, n_envs: int = 2, seed: i
           hyperparams: dict[str, Any] | None = None, eval_freq: int = 10_000,
           n_eval_episodes: int = 10, checkpoint_freq: int = 50_000, vf_warmup_steps: int = 0,
           callback_after_eval=None, vec_env: str = "subproc", torch_threads: int | None = 1,
-          progress_bar: bool = True, verbose: int = 1, device: str = "cpu"):
+          progress_bar: bool = True, verbose: int = 1, device: str = "cpu", frames: int | None = None):
     """Train a stable-baselines3 ``algo`` ("ppo" | "sac") on ``env_id`` and return the model.
 
     Args:
@@ -231,6 +240,9 @@ def train(algo: str, env_id: str, total_timesteps: int, n_envs: int = 2, seed: i
         torch_threads: ``torch.set_num_threads`` for the learner (None: leave torch's default).
             One thread is fastest for these small MLPs on a machine the env workers share.
         progress_bar: SB3's tqdm/rich progress bar.
+        frames: observations of the last ``frames`` steps stacked (:mod:`bjadwa_env.wrappers`);
+            default: the ``init`` model's (:func:`model_frames`), else 1. Saved with the model, so
+            :func:`load_policy` stacks the frames again when it drives an unwrapped env.
     """
     cls = algorithm_class(algo)
     algo = algo.lower()
@@ -244,17 +256,21 @@ def train(algo: str, env_id: str, total_timesteps: int, n_envs: int = 2, seed: i
     set_torch_threads(torch_threads)
     log_dir = Path(log_dir)
     log_dir.mkdir(parents=True, exist_ok=True)
-    env = make_vec_env(env_id, n_envs, seed, config, monitor_dir=str(log_dir / "monitor"), vec_env=vec_env)
-    eval_env = make_vec_env(env_id, 1, seed + 10_000, config)
-    params = resolve_hyperparams(algo, hyperparams)
     init_name = None if init is None else (str(init) if isinstance(init, str | os.PathLike)
                                            else type(init).__name__)
     if isinstance(init, str | os.PathLike):
-        init = load_policy(init, eval_env, algo=algo)
+        init = load_policy(init, algo=algo)
+    if frames is None:
+        frames = model_frames(init) if init is not None else 1
+    env = make_vec_env(env_id, n_envs, seed, config, monitor_dir=str(log_dir / "monitor"), vec_env=vec_env,
+                       frames=frames)
+    eval_env = make_vec_env(env_id, 1, seed + 10_000, config, frames=frames)
+    params = resolve_hyperparams(algo, hyperparams)
     if init is not None and hasattr(init, "policy_kwargs") and "policy_kwargs" not in (hyperparams or {}):
         params["policy_kwargs"] = copy.deepcopy(init.policy_kwargs)
     model = cls(policy_name(env.observation_space), env, seed=int(seed), device=device, verbose=verbose,
                 **params)
+    model.bjadwa_frames = int(frames)
     if init is not None:
         _copy_init(model, init, algo)
     model.set_logger(configure(str(log_dir), ["csv", "tensorboard", "stdout"] if verbose else
@@ -272,7 +288,7 @@ def train(algo: str, env_id: str, total_timesteps: int, n_envs: int = 2, seed: i
     callback = CallbackList(callbacks)
     meta = {"algo": algo, "env_id": env_id, "total_timesteps": int(total_timesteps), "n_envs": n_envs,
             "seed": seed, "config": config, "init": init_name, "hyperparams": params,
-            "vf_warmup_steps": vf_warmup_steps, "vec_env": vec_env}
+            "vf_warmup_steps": vf_warmup_steps, "vec_env": vec_env, "frames": int(frames)}
     (log_dir / "run.json").write_text(json.dumps(meta, indent=2, default=str))
     try:
         _learn(model, int(total_timesteps), int(vf_warmup_steps), callback, progress_bar)
@@ -310,7 +326,9 @@ def load_policy(path: str | os.PathLike, env=None, algo: str | None = None, devi
         algo: "ppo" | "sac"; read from the file's metadata when omitted.
 
     Returns the model (use ``model.predict(obs, deterministic=True)``; call
-    ``model.set_env(...)`` to train it further).
+    ``model.set_env(...)`` to train it further). A model trained on stacked frames
+    (:func:`model_frames` > 1) given an env without them comes back wrapped in
+    :class:`agents.policies.FrameStackPolicy`, which stacks the env's observations itself.
     """
     path = Path(path)
     if not path.exists() and path.with_suffix(".zip").exists():
@@ -322,12 +340,27 @@ def load_policy(path: str | os.PathLike, env=None, algo: str | None = None, devi
         raise ValueError(f"{path}: cannot tell the algorithm from the file; pass algo= "
                          f"({', '.join(sorted(ALGORITHMS))})")
     model = algorithm_class(algo).load(path, device=device)
-    if env is not None:
-        for what, theirs, ours in (("observation", model.observation_space, env.observation_space),
-                                   ("action", model.action_space, env.action_space)):
-            if theirs != ours:
-                raise ValueError(f"{path}: the model was trained on {what} space {theirs}, "
-                                 f"but the env has {what} space {ours}")
+    if env is None:
+        return model
+    frames = model_frames(model)
+    stack = False
+    if frames > 1 and model.observation_space != env.observation_space:
+        from bjadwa_env.wrappers import stacked_space
+
+        try:
+            stack = stacked_space(env.observation_space, frames) == model.observation_space
+        except ValueError:
+            stack = False
+    for what, theirs, ours in (("observation", model.observation_space, env.observation_space),
+                               ("action", model.action_space, env.action_space)):
+        if theirs != ours and not (stack and what == "observation"):
+            extra = f" ({frames} stacked frames)" if frames > 1 and what == "observation" else ""
+            raise ValueError(f"{path}: the model was trained on {what} space {theirs}{extra}, "
+                             f"but the env has {what} space {ours}")
+    if stack:
+        from agents.policies import FrameStackPolicy
+
+        return FrameStackPolicy(model, env.observation_space)
     return model
 
 
