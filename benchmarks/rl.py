@@ -15,8 +15,10 @@ models, demonstrations and logs go to ``--work``, default ``runs/bench_rl``)::
     python benchmarks/rl.py --stage compare     # one table: expert, classic, BC, PPO+BC
     python benchmarks/rl.py --quick             # every stage at a tiny budget (smoke run)
 
-The evaluation episodes use seeds ``EVAL_SEED + i``; demonstrations use seeds ``0 .. n-1`` and
-PPO's training envs ``PPO_SEED + i`` — disjoint, so no evaluation episode was seen in training.
+The evaluation episodes use seeds ``EVAL_SEED + i``; demonstrations (expert-driven and DAgger)
+use seeds ``0 .. 199``, DAgger's best-iterate selection (clone only) ``SELECT_SEED + i`` and PPO's
+training envs ``PPO_SEED + i`` — disjoint, so no reported episode was seen in training or used to
+pick the clone.
 """
 
 from __future__ import annotations
@@ -48,6 +50,17 @@ PPO_SEED = 20_000
 OBSERVATIONS = {"flat": None, "dict": {"observation": {"type": "dict"}}}
 #: the cloned network (larger than PPO's default: closed-loop success grew with it)
 BC_HYPERPARAMS = {"policy_kwargs": {"net_arch": {"pi": [256, 256], "vf": [256, 256]}}}
+#: DAgger's best iterate is chosen on clone-only episodes with these seeds (no expert labels, so
+#: outside the 200-episode budget; disjoint from the demonstrations' 0..199 and from EVAL_SEED+i)
+SELECT_SEED = 1000
+#: per-scenario cloning recipe (``--obs``/``--frames``/``--first``/``--rounds`` override it): the
+#: observation, stacked frames, expert-driven episodes, DAgger rounds (clone-driven episodes per
+#: round) — 200 expert-labelled episodes in all — and the DART noise (action std) executed on top
+#: of the expert's labels in its own episodes
+BC_RECIPES = {
+    "Oncoming": {"obs": "flat", "frames": 1, "first": 50, "rounds": [25] * 6, "dart": 0.0},
+    "Crossing": {"obs": "dict", "frames": 1, "first": 50, "rounds": [25] * 6, "dart": 0.0},
+}
 FINETUNE_HYPERPARAMS = {"learning_rate": 1e-4, "clip_range": 0.1, "n_steps": 2048, "batch_size": 256,
                         "n_epochs": 5, "ent_coef": 0.0, "target_kl": 0.02}
 
@@ -86,43 +99,62 @@ def evaluate_specs(specs: dict, env_id: str, n_episodes: int, config: dict | Non
     return {name: report.aggregates() for name, report in comparison.reports.items()}, comparison
 
 
+def bc_recipe(args, name: str) -> dict:
+    """The scenario's :data:`BC_RECIPES` entry with the command line's overrides applied."""
+    recipe = dict(BC_RECIPES.get(name, BC_RECIPES["Oncoming"]))
+    for key in ("obs", "frames", "first", "rounds", "dart"):
+        if getattr(args, key) is not None:
+            recipe[key] = getattr(args, key)
+    if args.quick:
+        recipe.update(first=2, rounds=[1, 1])
+    recipe["config"] = OBSERVATIONS[recipe["obs"]]
+    return recipe
+
+
 def stage_bc(args) -> None:
     from agents.imitation import dagger
 
+    results = {}
     for env_id in args.scenarios:
         name = short(env_id)
+        recipe = bc_recipe(args, name)
+        config, frames, rounds = recipe["config"], recipe["frames"], recipe["rounds"]
+        n_labelled = recipe["first"] + sum(rounds)
         work = args.work / name
         work.mkdir(parents=True, exist_ok=True)
         t0 = time.perf_counter()
-        model, demos = dagger(env_id, args.demos, rounds=args.dagger_rounds, seed=DEMO_SEED,
-                              config=args.config,
-                              epochs=args.bc_epochs, hyperparams=BC_HYPERPARAMS, keep=args.keep, verbose=1)
+        model, demos = dagger(env_id, n_labelled, rounds=rounds, seed=DEMO_SEED, config=config,
+                              epochs=args.bc_epochs, hyperparams=BC_HYPERPARAMS, keep=args.keep,
+                              select_episodes=args.select_episodes, select_seed=SELECT_SEED, frames=frames,
+                              action_noise=recipe["dart"], verbose=1)
         bc_s = time.perf_counter() - t0
         demos.save(work / "demos.npz")
         model.save(work / "bc_model.zip")
         print(f"[{name}] {demos.n_episodes} expert-labelled episodes ({demos.n_steps} steps, "
-              f"{args.dagger_rounds} DAgger rounds) and cloning in {bc_s:.0f} s", flush=True)
+              f"{len(rounds)} DAgger rounds) and cloning in {bc_s:.0f} s", flush=True)
         hist = model.bc_history
         t0 = time.perf_counter()
         specs = {"expert": "expert", "bc": str(work / "bc_model.zip")}
-        table, comparison = evaluate_specs(specs, env_id, args.eval_episodes, args.config)
+        table, comparison = evaluate_specs(specs, env_id, args.eval_episodes, config)
         eval_s = time.perf_counter() - t0
         expert, bc = table["expert"], table["bc"]
         ratio = bc["success_rate"] / expert["success_rate"] if expert["success_rate"] > 0 else float("nan")
         results = record(args.out, "bc", name, {
-            "env_id": env_id, "config": args.config, "demo_episodes": demos.n_episodes,
+            "env_id": env_id, "config": config, "frames": frames, "dart_noise": recipe["dart"],
+            "demo_episodes": demos.n_episodes,
             "demo_steps": demos.n_steps, "dagger_rounds": hist.get("rounds"), "dagger_keep": args.keep,
-            "dagger_selected_iterate": hist.get("selected"), "bc_epochs": args.bc_epochs,
-            "bc_hyperparams": BC_HYPERPARAMS,
+            "dagger_selected_iterate": hist.get("selected"), "dagger_selection": hist.get("selection"),
+            "bc_epochs": args.bc_epochs, "bc_hyperparams": BC_HYPERPARAMS,
             "bc_train_loss": hist["train_loss"], "bc_val_loss": hist["val_loss"],
             "bc_val_action_mse": hist["val_action_mse"], "bc_best_epoch": hist["best_epoch"],
-            "eval_episodes": args.eval_episodes, "expert": expert, "bc": bc,
+            "eval_episodes": args.eval_episodes, "eval_seed": EVAL_SEED, "expert": expert, "bc": bc,
             "bc_over_expert_success": ratio, "goal_met": bool(ratio >= 0.9),
             "wall_s": {"collect_and_clone": bc_s, "evaluate": eval_s},
         })
-        print(f"[{name}] expert success {expert['success_rate']:.2f}, BC {bc['success_rate']:.2f} "
+        print(f"[{name}] expert success {expert['success_rate']:.3f}, BC {bc['success_rate']:.3f} "
               f"(ratio {ratio:.2f}); BC {bc_s:.0f} s", flush=True)
-    plot_bc_losses(results["bc"], args.out.with_name(args.out.stem + "_bc_loss.png"))
+    if results:
+        plot_bc_losses(results["bc"], args.out.with_name(args.out.stem + "_bc_loss.png"))
 
 
 def reached_expert(success_rate: float, time_to_goal: float, dt: float):
@@ -183,7 +215,7 @@ def stage_finetune(args) -> None:
     config = scenario_config(args, name)
     env = make_env(FINETUNE_ENV, config)
     dt = float(env.unwrapped.dt) if hasattr(env.unwrapped, "dt") else 0.1
-    bc = load_policy(bc_path, env)
+    bc = load_policy(bc_path)   # the bare model (a stacked clone is trained on a stacked env)
     env.close()
     expert = load_results(args.out).get("bc", {}).get(name, {}).get("expert")
     stop = None
@@ -289,21 +321,24 @@ def _num(v: float, fmt: str = ".1f") -> str:
 def stage_report(args) -> None:
     """Print the README's markdown tables from the JSON results."""
     results = load_results(args.out)
-    lines = ["| scenario | obs | expert-labelled episodes (DAgger rounds) | expert success | BC success | "
-             "BC / expert | goal ≥ 0.9 | collect + clone |", "|---|---|---|---|---|---|---|---|"]
-    best = load_results(args.out.with_name("rl_bc_best.json")).get("bc", {})
-    plain = load_results(args.out.with_name("rl_bc_plain.json")).get("bc", {})
-    for label, bc_all in (("", results.get("bc", {})), (" (best DAgger iterate)", best),
-                          (" (plain BC, earlier run)", plain)):
-        for name, row in bc_all.items():
-            obs = (row.get("config") or {}).get("observation", {}).get("type", "flat")
-            rounds = len(row.get("dagger_rounds") or [1]) - 1
-            lines.append(f"| {name}{label} | {obs} | {row['demo_episodes']} ({rounds}) | "
-                         f"{_pct(row['expert']['success_rate'])} | {_pct(row['bc']['success_rate'])} | "
-                         f"{_num(row['bc_over_expert_success'], '.2f')} | "
-                         f"{'yes' if row['goal_met'] else 'no'} | "
-                         f"{row['wall_s']['collect_and_clone']:.0f} s |")
+    lines = ["| scenario | obs | frames | expert-labelled episodes (expert-driven + DAgger rounds) | "
+             "selected iterate | expert success | BC success | BC / expert | goal ≥ 0.9 | collect + clone |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for name, row in results.get("bc", {}).items():
+        obs = (row.get("config") or {}).get("observation", {}).get("type", "flat")
+        rounds = row.get("dagger_rounds") or []
+        split = " + ".join(str(r["episodes"]) for r in rounds)
+        lines.append(f"| {name} | {obs} | {row.get('frames', 1)} | {row['demo_episodes']} ({split}) | "
+                     f"{row.get('dagger_selected_iterate')} | "
+                     f"{_pct(row['expert']['success_rate'])} | {_pct(row['bc']['success_rate'])} | "
+                     f"{_num(row['bc_over_expert_success'], '.2f')} | "
+                     f"{'yes' if row['goal_met'] else 'no'} | "
+                     f"{row['wall_s']['collect_and_clone']:.0f} s |")
     print("\n".join(lines) + "\n")
+    for name, row in results.get("bc", {}).items():
+        per = ", ".join(f"{_pct(r.get('select_success'))}" for r in row.get("dagger_rounds") or [])
+        print(f"{name}: selection success per DAgger iterate: {per}")
+    print()
     lines = ["| run | steps | wall | steps/s | last eval success | last eval mean length (steps) |",
              "|---|---|---|---|---|---|"]
     for run, row in results.get("ppo", {}).items():
@@ -334,16 +369,21 @@ def main(argv: list[str] | None = None) -> int:
                         default="all")
     parser.add_argument("--quick", action="store_true", help="tiny budgets (smoke run)")
     parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
-    parser.add_argument("--demos", type=int, default=200,
-                        help="expert-labelled episodes for BC, DAgger rounds included (goal: <= 200)")
-    parser.add_argument("--dagger-rounds", type=int, default=3,
-                        help="DAgger rounds (0: plain BC from expert-driven episodes only)")
-    parser.add_argument("--keep", choices=("last", "best"), default="last",
-                        help="DAgger: return the last clone or the best-measured iterate")
-    parser.add_argument("--obs", choices=tuple(OBSERVATIONS), default="flat",
-                        help="observation type (config observation.type) for every stage")
-    parser.add_argument("--bc-epochs", type=int, default=60)
-    parser.add_argument("--eval-episodes", type=int, default=100)
+    parser.add_argument("--first", type=int, default=None,
+                        help="expert-driven episodes before the DAgger rounds (default: the recipe's)")
+    parser.add_argument("--rounds", type=int, nargs="*", default=None,
+                        help="clone-driven episodes per DAgger round (none: plain BC; default: the recipe's)")
+    parser.add_argument("--keep", choices=("last", "best"), default="best",
+                        help="DAgger: return the last clone or the best iterate on the selection episodes")
+    parser.add_argument("--select-episodes", type=int, default=50,
+                        help="clone-only episodes (seeds 1000+i) per DAgger iterate for --keep best")
+    parser.add_argument("--obs", choices=tuple(OBSERVATIONS), default=None,
+                        help="observation type (config observation.type; default: the recipe's)")
+    parser.add_argument("--frames", type=int, default=None, help="stacked frames (default: the recipe's)")
+    parser.add_argument("--dart", type=float, default=None,
+                        help="DART noise on the expert-driven episodes (default: the recipe's)")
+    parser.add_argument("--bc-epochs", type=int, default=80)
+    parser.add_argument("--eval-episodes", type=int, default=200)
     parser.add_argument("--ppo-steps", type=int, default=1_000_000)
     parser.add_argument("--n-envs", type=int, default=2)
     parser.add_argument("--vf-warmup", type=int, default=20_000)
@@ -356,9 +396,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--work", type=Path, default=ROOT / "runs" / "bench_rl")
     parser.add_argument("--out", type=Path, default=RESULTS / "rl.json")
     args = parser.parse_args(argv)
-    args.config = OBSERVATIONS[args.obs]
+    args.config = OBSERVATIONS[args.obs or "flat"]
     if args.quick:
-        args.demos, args.bc_epochs, args.eval_episodes = 4, 3, 3
+        args.bc_epochs, args.eval_episodes, args.select_episodes = 3, 3, 2
         args.ppo_steps, args.vf_warmup, args.eval_freq, args.curve_episodes = 4096, 1024, 2048, 2
         args.work = args.work.with_name(args.work.name + "_quick")
         args.out = args.work / "rl_quick.json"  # smoke results stay out of benchmarks/results

@@ -51,6 +51,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--dagger-rounds", type=int, default=0,
                         help="with --init bc: DAgger rounds within the --demos budget (default 0: plain BC)")
     parser.add_argument("--bc-epochs", type=int, default=50, help="behaviour-cloning epochs (default 50)")
+    parser.add_argument("--frames", type=int, default=None,
+                        help="stack the last N observations (default: the --init model's, else 1)")
+    parser.add_argument("--select-episodes", type=int, default=0,
+                        help="with --dagger-rounds: return the DAgger iterate that drives best on this many "
+                             "clone-only episodes (seeds 1000+i; default 0: the last iterate)")
     parser.add_argument("--vf-warmup", type=int, default=None,
                         help="PPO: steps with the actor frozen first (default 20000 with --init, else 0)")
     parser.add_argument("--eval-freq", type=int, default=10_000, help="evaluate every N steps (0: never)")
@@ -72,7 +77,9 @@ def run(args: argparse.Namespace) -> int:
         from agents.imitation import dagger
 
         init, demos = dagger(args.env, args.demos, rounds=args.dagger_rounds, seed=args.seed + 100_000,
-                             config=config, epochs=args.bc_epochs, hyperparams=hyperparams, verbose=1)
+                             config=config, epochs=args.bc_epochs, hyperparams=hyperparams,
+                             keep="best" if args.select_episodes else "last",
+                             select_episodes=args.select_episodes, frames=args.frames or 1, verbose=1)
         saved = demos.save(args.demos_file or log_dir / "demos.npz")
         print(f"DAgger: {demos.n_episodes} expert-labelled episodes ({demos.n_steps} steps) -> {saved}")
     elif init == "bc":
@@ -82,7 +89,8 @@ def run(args: argparse.Namespace) -> int:
             demos = Demonstrations.load(args.demos_file)
             print(f"loaded {demos.n_episodes} demonstrations from {args.demos_file}")
         else:
-            demos = collect_demonstrations(args.env, args.demos, seed=args.seed + 100_000, config=config)
+            demos = collect_demonstrations(args.env, args.demos, seed=args.seed + 100_000, config=config,
+                                           frames=args.frames or 1)
             saved = demos.save(args.demos_file or log_dir / "demos.npz")
             print(f"collected {demos.n_episodes} expert episodes ({len(demos.observations)} steps, "
                   f"success {demos.success_rate:.0%}) -> {saved}")
@@ -101,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
     train(args.algo, args.env, args.timesteps, n_envs=args.n_envs, seed=args.seed, log_dir=log_dir,
           config=config, init=init, hyperparams=hyperparams, eval_freq=args.eval_freq,
           n_eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq,
-          vf_warmup_steps=vf_warmup, progress_bar=not args.no_progress)
+          vf_warmup_steps=vf_warmup, progress_bar=not args.no_progress, frames=args.frames)
     print(f"saved {log_dir / 'final_model.zip'} (best: {log_dir / 'best_model.zip'}); "
           f"logs: {log_dir}/progress.csv, TensorBoard: tensorboard --logdir {log_dir}")
     return 0
