@@ -93,6 +93,9 @@ class Demonstrations:
         seeds: ``[E]`` int64, the ``reset(seed=...)`` of each episode.
         env_id, config: what the demonstrations were recorded on.
         frames: observations stacked over this many steps (:mod:`bjadwa_env.wrappers`; 1 = none).
+        collisions: ``[E]`` bool, the episode ended in a collision (None: not recorded).
+        weights: ``[N]`` float sample weights for cloning (None: all 1; see
+            :func:`failure_weights`).
     """
 
     observations: Observations
@@ -106,13 +109,22 @@ class Demonstrations:
     config: dict[str, Any] | None = None
     meta: dict[str, Any] = field(default_factory=dict)
     frames: int = 1
+    collisions: np.ndarray | None = None
+    weights: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n, e = obs_len(self.observations), len(self.episode_starts)
         if len(self.actions) != n or len(self.rewards) != n:
             raise ValueError(f"Demonstrations: {n} observations but {len(self.actions)} actions and "
                              f"{len(self.rewards)} rewards")
-        for name in ("returns", "successes", "seeds"):
+        if self.collisions is not None:
+            self.collisions = np.asarray(self.collisions, dtype=bool)
+        if self.weights is not None:
+            self.weights = np.asarray(self.weights, dtype=np.float64)
+            if len(self.weights) != n or not np.all(np.isfinite(self.weights) & (self.weights >= 0)):
+                raise ValueError(f"Demonstrations.weights must be {n} finite values >= 0")
+        per_episode = ["returns", "successes", "seeds"] + ([] if self.collisions is None else ["collisions"])
+        for name in per_episode:
             if len(getattr(self, name)) != e:
                 raise ValueError(f"Demonstrations: {e} episodes but {len(getattr(self, name))} {name}")
         starts = np.asarray(self.episode_starts)
@@ -174,6 +186,8 @@ class Demonstrations:
             if len(episodes) else np.zeros(0, dtype=np.int64),
             returns=self.returns[episodes], successes=self.successes[episodes], seeds=self.seeds[episodes],
             env_id=self.env_id, config=self.config, meta=dict(self.meta), frames=self.frames,
+            collisions=None if self.collisions is None else self.collisions[episodes],
+            weights=None if self.weights is None else self.weights[rows],
         )
 
     @classmethod
@@ -196,6 +210,10 @@ class Demonstrations:
             seeds=np.concatenate([p.seeds for p in parts]),
             env_id=parts[0].env_id, config=parts[0].config,
             meta={"parts": [p.meta for p in parts]}, frames=parts[0].frames,
+            collisions=None if any(p.collisions is None for p in parts)
+            else np.concatenate([p.collisions for p in parts]),
+            weights=None if all(p.weights is None for p in parts)
+            else np.concatenate([np.ones(p.n_steps) if p.weights is None else p.weights for p in parts]),
         )
 
     def split(self, held_out: float, seed: int = 0) -> tuple[Demonstrations, Demonstrations]:
@@ -216,7 +234,9 @@ class Demonstrations:
                              "frames": self.frames}, default=str)
         obs = ({f"observations.{k}": v for k, v in self.observations.items()}
                if isinstance(self.observations, dict) else {"observations": self.observations})
-        np.savez_compressed(path, **obs, actions=self.actions, rewards=self.rewards,
+        optional = {name: getattr(self, name) for name in ("collisions", "weights")
+                    if getattr(self, name) is not None}
+        np.savez_compressed(path, **obs, **optional, actions=self.actions, rewards=self.rewards,
                             episode_starts=self.episode_starts, returns=self.returns,
                             successes=self.successes, seeds=self.seeds, header=np.array(header))
         return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
@@ -242,7 +262,9 @@ class Demonstrations:
                        episode_starts=data["episode_starts"], returns=data["returns"],
                        successes=data["successes"], seeds=data["seeds"], env_id=header["env_id"],
                        config=header.get("config"), meta=header.get("meta", {}),
-                       frames=int(header.get("frames", 1)))
+                       frames=int(header.get("frames", 1)),
+                       collisions=data["collisions"] if "collisions" in data.files else None,
+                       weights=data["weights"] if "weights" in data.files else None)
 
 
 def _resolve_policy(policy, env):
@@ -294,7 +316,7 @@ def collect_demonstrations(env_id: str, n_episodes: int, seed: int = 0, config: 
     low, high = env.action_space.low, env.action_space.high
     try:
         actor = _resolve_policy(policy, env)
-        obs_rows, act_rows, rew_rows, starts, returns, successes = [], [], [], [], [], []
+        obs_rows, act_rows, rew_rows, starts, returns, successes, collisions = [], [], [], [], [], [], []
         t0 = time.perf_counter()
         for i in range(int(n_episodes)):
             obs, _ = env.reset(seed=int(seed) + i)
@@ -318,6 +340,7 @@ def collect_demonstrations(env_id: str, n_episodes: int, seed: int = 0, config: 
                 obs, episode_start, done = next_obs, False, terminated or truncated
             returns.append(total)
             successes.append(bool(info.get("is_success", False)))
+            collisions.append(str(info.get("collision", "none")) != "none")
         wall = time.perf_counter() - t0
     finally:
         env.close()
@@ -326,7 +349,7 @@ def collect_demonstrations(env_id: str, n_episodes: int, seed: int = 0, config: 
         rewards=np.asarray(rew_rows, np.float32),
         episode_starts=np.asarray(starts, np.int64), returns=np.asarray(returns, np.float64),
         successes=np.asarray(successes, bool), seeds=np.arange(int(seed), int(seed) + int(n_episodes)),
-        env_id=env_id, config=config, frames=int(frames),
+        env_id=env_id, config=config, frames=int(frames), collisions=np.asarray(collisions, bool),
         meta={"policy": type(actor).__name__, "deterministic": deterministic, "wall_s": wall,
               "action_noise": float(action_noise),
               "driver": None if driver is None else type(driver).__name__,
@@ -433,6 +456,8 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
         # SAC's squashed actor works in [-1, 1]: scale the expert's actions into those units
         actions = policy.scale_action(d.actions) if algo == "sac" else d.actions
         weights = d.keyframe_weights(keyframe_weight) if keyframe_weight else None
+        if d.weights is not None:
+            weights = d.weights if weights is None else weights * d.weights
         return (policy.obs_to_tensor(d.observations)[0],
                 torch.as_tensor(actions, dtype=torch.float32, device=dev),
                 None if weights is None else torch.as_tensor(weights, dtype=torch.float32, device=dev))
@@ -521,6 +546,20 @@ def _pretrain_value(model, demos: Demonstrations, epochs: int, batch_size: int, 
     return history
 
 
+def failure_weights(demos: Demonstrations, weight: float, horizon: int) -> np.ndarray:
+    """``[N]`` sample weights: ``1 + weight`` on the last ``horizon`` steps of every episode that
+    ended in a collision, 1 elsewhere — in clone-driven (DAgger) episodes these are the states the
+    clone crashed from, where the expert's label (brake, wait) matters most: a cost-sensitive
+    weighting in the spirit of AggreVaTe (Ross & Bagnell 2014), with the collision as the cost."""
+    w = np.ones(demos.n_steps)
+    if demos.collisions is None or weight == 0:
+        return w
+    for start, length, crashed in zip(demos.episode_starts, demos.lengths, demos.collisions, strict=True):
+        if crashed:
+            w[start + max(0, length - int(horizon)):start + length] += float(weight)
+    return w
+
+
 def clone_success(model, env_id: str, n_episodes: int, seed: int,
                   config: dict[str, Any] | None = None, frames: int = 1) -> float:
     """Closed-loop success rate (``info["is_success"]`` at the end) of ``model`` driving alone,
@@ -545,14 +584,16 @@ def clone_success(model, env_id: str, n_episodes: int, seed: int,
 def dagger(env_id: str, n_episodes: int, rounds: int | list[int] = 2, seed: int = 0,
            config: dict[str, Any] | None = None, expert=None, algo: str = "ppo", epochs: int = 50,
            initial_fraction: float = 0.5, keep: str = "last", select_episodes: int = 0,
-           select_seed: int = 1000, action_noise: float = 0.0, frames: int = 1, verbose: int = 0,
-           **bc_kwargs: Any):
+           select_seed: int = 1000, action_noise: float = 0.0, frames: int = 1,
+           failure_weight: float = 0.0, failure_horizon: int = 30, verbose: int = 0, **bc_kwargs: Any):
     """Behaviour cloning with DAgger (Ross et al. 2011): a budget of ``n_episodes`` expert-labelled
     episodes, the first ``initial_fraction`` of them driven by the expert (with DART noise
     ``action_noise``, if any), the rest split over ``rounds`` rounds driven by the current clone
     (every visited state labelled by the expert); the clone is retrained on the aggregate after
     each round. ``rounds`` is a count (the rest split evenly) or a list of episodes per round.
     ``frames > 1``: the clone sees that many stacked observations (:mod:`bjadwa_env.wrappers`).
+    ``failure_weight > 0``: in the clone-driven episodes, the last ``failure_horizon`` steps before
+    a collision weigh ``1 + failure_weight`` (:func:`failure_weights`).
 
     ``keep="last"`` returns the clone trained on all the data. ``keep="best"`` returns the best
     iterate (later wins ties), since a clone's closed-loop success varies a lot between iterates:
@@ -573,6 +614,9 @@ def dagger(env_id: str, n_episodes: int, rounds: int | list[int] = 2, seed: int 
         raise ValueError(f"keep must be 'last' or 'best', got {keep!r}")
     if not isinstance(n_episodes, int | np.integer) or n_episodes < 1:
         raise ValueError(f"n_episodes must be a positive integer, got {n_episodes!r}")
+    if not (np.isfinite(failure_weight) and failure_weight >= 0) or failure_horizon < 1:
+        raise ValueError(f"failure_weight must be >= 0 and failure_horizon >= 1, got {failure_weight!r}, "
+                         f"{failure_horizon!r}")
     if select_episodes < 0:
         raise ValueError(f"select_episodes must be >= 0, got {select_episodes}")
     if isinstance(rounds, int | np.integer):
@@ -614,6 +658,8 @@ def dagger(env_id: str, n_episodes: int, rounds: int | list[int] = 2, seed: int 
         n = per_round[r]
         part = collect_demonstrations(env_id, n, seed=next_seed, config=config, policy=expert, driver=model,
                                       frames=frames)
+        if failure_weight:
+            part.weights = failure_weights(part, failure_weight, failure_horizon)
         next_seed += n
         parts.append(part)
         if not select:

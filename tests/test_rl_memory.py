@@ -175,3 +175,30 @@ def test_gymnasium_frame_stack_agrees_on_content():
         np.testing.assert_allclose(a.reshape(3, -1)[::-1], b)
         a = ours.step(np.array([0.3], np.float32))[0]
         b = theirs.step(np.array([0.3], np.float32))[0]
+
+
+def test_failure_weights_mark_the_steps_before_a_collision_and_round_trip(tmp_path):
+    from agents.imitation import failure_weights
+
+    demos = Demonstrations(observations=np.zeros((7, 1), np.float32), actions=np.zeros((7, 1), np.float32),
+                           rewards=np.zeros(7, np.float32), episode_starts=np.array([0, 4]),
+                           returns=np.zeros(2), successes=np.array([False, True]), seeds=np.arange(2),
+                           env_id="x", collisions=np.array([True, False]))
+    w = failure_weights(demos, 3.0, horizon=2)
+    np.testing.assert_array_equal(w, [1, 1, 4, 4, 1, 1, 1])  # the crashed episode's last 2 steps
+    demos.weights = w
+    loaded = Demonstrations.load(demos.save(tmp_path / "w.npz"))
+    np.testing.assert_array_equal(loaded.weights, w)
+    np.testing.assert_array_equal(loaded.collisions, [True, False])
+    np.testing.assert_array_equal(loaded.subset(np.array([0])).weights, [1, 1, 4, 4])
+    both = Demonstrations.concatenate([loaded.subset(np.array([1])), loaded.subset(np.array([0]))])
+    np.testing.assert_array_equal(both.weights, [1, 1, 1, 1, 1, 4, 4])
+    with pytest.raises(ValueError, match="weights"):
+        Demonstrations(observations=np.zeros((2, 1)), actions=np.zeros((2, 1)), rewards=np.zeros(2),
+                       episode_starts=np.array([0]), returns=np.zeros(1), successes=np.zeros(1, bool),
+                       seeds=np.arange(1), env_id="x", weights=np.array([1.0, -1.0]))
+
+
+def test_demonstrations_record_collisions(stacked_demos):
+    assert stacked_demos.collisions is not None and stacked_demos.collisions.shape == (3,)
+    assert not np.any(stacked_demos.collisions & stacked_demos.successes)
