@@ -39,13 +39,12 @@ sys.path.insert(0, str(ROOT))
 RESULTS = ROOT / "benchmarks" / "results"
 SCENARIOS = ("bjadwa/Oncoming-v0", "bjadwa/Crossing-v0")
 FINETUNE_ENV = "bjadwa/Oncoming-v0"
-EVAL_SEED = 10_000
+#: reported episodes: seeds EVAL_SEED + i, used for no decision (the cloning recipes were compared
+#: on seeds 10000 + i during development)
+EVAL_SEED = 50_000
 DEMO_SEED = 0
 PPO_SEED = 20_000
 
-#: PPO fine-tuning settings: a smaller step size and clip range than from scratch, a
-#: frozen-actor warm-up for the critic, and the BC log-std (σ ≈ 0.2), so that the first updates
-#: refine the cloned behaviour instead of overwriting it.
 #: env configs by observation type (the same for every stage and policy)
 OBSERVATIONS = {"flat": None, "dict": {"observation": {"type": "dict"}}}
 #: the cloned network (larger than PPO's default: closed-loop success grew with it)
@@ -58,9 +57,12 @@ SELECT_SEED = 1000
 #: round) — 200 expert-labelled episodes in all — and the DART noise (action std) executed on top
 #: of the expert's labels in its own episodes
 BC_RECIPES = {
-    "Oncoming": {"obs": "flat", "frames": 1, "first": 50, "rounds": [25] * 6, "dart": 0.0},
-    "Crossing": {"obs": "dict", "frames": 1, "first": 50, "rounds": [25] * 6, "dart": 0.0},
+    "Oncoming": {"obs": "flat", "frames": 1, "first": 100, "rounds": [25] * 4, "dart": 0.0},
+    "Crossing": {"obs": "dict", "frames": 1, "first": 100, "rounds": [25] * 4, "dart": 0.3},
 }
+#: PPO fine-tuning settings: a smaller step size and clip range than from scratch, a
+#: frozen-actor warm-up for the critic, and the BC log-std (σ ≈ 0.2), so that the first updates
+#: refine the cloned behaviour instead of overwriting it.
 FINETUNE_HYPERPARAMS = {"learning_rate": 1e-4, "clip_range": 0.1, "n_steps": 2048, "batch_size": 256,
                         "n_epochs": 5, "ent_coef": 0.0, "target_kl": 0.02}
 
@@ -221,8 +223,9 @@ def stage_finetune(args) -> None:
     stop = None
     if expert and args.stop_at_expert:
         stop = reached_expert(expert["success_rate"], expert["time_to_goal"], dt)
-    run_ppo(args, "ppo_bc", init=bc, vf_warmup=args.vf_warmup, hyperparams=FINETUNE_HYPERPARAMS,
-            config=config, stop=stop)
+    # stopping at the expert gives "ppo_bc"; the whole budget (--no-stop) gives "ppo_bc_full"
+    run_ppo(args, "ppo_bc" if args.stop_at_expert else "ppo_bc_full", init=bc, vf_warmup=args.vf_warmup,
+            hyperparams=FINETUNE_HYPERPARAMS, config=config, stop=stop)
 
 
 def stage_throughput(args) -> None:
@@ -260,7 +263,7 @@ def stage_compare(args) -> None:
         work = args.work / name
         specs = {"expert": "expert", "classic": "classic"}
         for label, path in (("bc", work / "bc_model.zip"), ("ppo_bc", work / "ppo_bc" / "final_model.zip"),
-                            ("ppo_bc_best", work / "ppo_bc" / "best_model.zip"),
+                            ("ppo_bc_full", work / "ppo_bc_full" / "final_model.zip"),
                             ("ppo_scratch", work / "ppo_scratch" / "final_model.zip")):
             if path.is_file():
                 specs[label] = str(path)
@@ -311,7 +314,9 @@ def plot_curves(args, results: dict) -> None:
 
 
 def _pct(v: float) -> str:
-    return "—" if v is None or v != v else f"{100 * v:.0f} %"
+    if v is None or v != v:
+        return "—"
+    return f"{100 * v:.0f} %" if abs(100 * v - round(100 * v)) < 1e-9 else f"{100 * v:.1f} %"
 
 
 def _num(v: float, fmt: str = ".1f") -> str:
@@ -375,7 +380,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="clone-driven episodes per DAgger round (none: plain BC; default: the recipe's)")
     parser.add_argument("--keep", choices=("last", "best"), default="best",
                         help="DAgger: return the last clone or the best iterate on the selection episodes")
-    parser.add_argument("--select-episodes", type=int, default=50,
+    parser.add_argument("--select-episodes", type=int, default=200,
                         help="clone-only episodes (seeds 1000+i) per DAgger iterate for --keep best")
     parser.add_argument("--obs", choices=tuple(OBSERVATIONS), default=None,
                         help="observation type (config observation.type; default: the recipe's)")
