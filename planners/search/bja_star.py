@@ -9,7 +9,9 @@ Read top to bottom like the paper:
    cell with vectorised numpy (:func:`move_masks`): the search then tests one bit per move.
 2. **Jump points (§2.1.2)** on the line S→G (:mod:`planners.search.jump_points`) split it into the
    piecewise intervals (S, J1, …, Jk, G); each interval's safety band widens with the obstacles
-   (d1) the line crosses inside it.
+   (d1) the line crosses inside it. In the fast mode the *jump links* — straight, legal steps from
+   each open stretch's ends to its jump point — are relaxed like moves ("skipping meaningless
+   intermediate nodes"), so the search crosses an open stretch of S→G in one step.
 3. **Meeting node (§2.1.3)** M, the free cell nearest the midpoint of S→G
    (:mod:`planners.search.meeting_node`). The forward search runs from S, the backward search
    from G, alternating one expansion each; they meet when a node closed on one side is reached by
@@ -27,8 +29,12 @@ move leaves the padded map), both sides' ``g``/parent/stamp in one ``2n`` buffer
 switch is an index offset: swapping array variables per expansion cost numba a reference count
 each and doubled the time per node), the heuristic inline in the kernel with scalar way-points,
 indexed 4-ary open lists with decrease-key (a 24-neighbourhood node's cost improves often while it
-is open: lazy deletion popped ~1.7 stale entries per expansion; ~25 % of the time) and the
-generation stamps of ``workspace.py`` (nothing of size n is cleared per query).
+is open: lazy deletion popped ~1.7 stale entries per expansion; ~25 % of the time), ``H_i``
+computed once per node and side (about 60 % of the relaxations that improve a node are
+decrease-keys, which reuse it), the moves the parent's own legal moves dominate skipped with three
+byte look-ups (:func:`_dominance_table`: they can never lower a cost, so results are identical;
+8–14 % less time per expansion) and the generation stamps of ``workspace.py`` (nothing of size n
+is cleared per query).
 
 ``mode="fast"`` (the paper's behaviour, the default) stops at the first meeting. ``mode="exact"``
 orders both searches by admissible, consistent keys (no penalty, no way-points, no weight: the
@@ -45,7 +51,6 @@ from __future__ import annotations
 
 import time
 import weakref
-from bisect import bisect_right
 from typing import Any
 
 import numpy as np
@@ -57,14 +62,16 @@ from planners.grid import GridMap
 from planners.result import PlanResult
 from planners.search._heap import heap4_new
 from planners.search.astar import trace_path
-from planners.search.jump_points import JumpPointSelection, select_jump_points
+from planners.search.jump_points import JumpPointSelection, jump_link_table, select_jump_points
 from planners.search.meeting_node import MeetingNode, find_meeting_node
 from planners.search.neighbourhoods import MOVES_8, MOVES_24, move_costs
 from planners.search.workspace import PAD, SearchSide, Workspace, workspace
 
 # ----------------------------------------------------------------------------- options
-#: Penalty factor β of Eq. 5 (chosen by measurement, see README "BJA*").
-DEFAULT_BETA = 0.1
+#: Penalty factor β of Eq. 5: with ``weight``, ``epsilon`` and ``d_cap`` the configuration with the
+#: fewest nodes whose median length stays at most the octile optimum on every Moving AI map of the
+#: tuning half of ``benchmarks/bja_star_sweep.py`` (README "BJA*").
+DEFAULT_BETA = 0.02
 #: Safety band ε of Eq. 5 in cells: no penalty while the node is within ε of its interval's segment.
 DEFAULT_EPSILON = 2.0
 #: The penalty stops growing beyond this distance (cells), keeping C_i bounded.
@@ -91,7 +98,7 @@ HEURISTICS = {"nbh": H_NBH, "octile": H_OCTILE, "euclidean": H_EUCLIDEAN, "manha
 MODES = ("fast", "exact")
 OPTIONS = ("jump_points", "bidirectional", "neighbourhood", "mode", "heuristic", "weight", "dense_weight",
            "beta", "epsilon", "d_cap", "jump_threshold", "meeting_step", "meeting_weight", "alternation",
-           "double_moves")
+           "double_moves", "jump_links")
 
 _SQRT2 = float(np.sqrt(2.0))
 _SQRT5 = float(np.sqrt(5.0))
@@ -119,6 +126,51 @@ _MOVES_Y = MOVES_24[:, 1].astype(np.float64)
 #: expansion, but more expansions: on the 50 longest arena scenarios 0.95x A*'s nodes against 0.70x).
 DOUBLE_MOVES = np.uint32(sum(1 << k for k, (dx, dy) in enumerate(MOVES_24.tolist())
                              if max(abs(dx), abs(dy)) == 2 and dx % 2 == 0 and dy % 2 == 0))
+
+
+def _dominance_table() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For a node u entered by move kp from its parent p (``u = p + move kp``): the moves k of u
+    whose target ``t = u + move k`` is p itself or one move k2 from p (``t = p + move k2``). Where
+    that move k2 is legal from p, relaxing u→t can never lower G(t): p, closed before u, offered t
+    ``G(p) + |k2|`` and ``G(u) + |k| = G(p) + |kp| + |k| >= G(p) + |k2|`` (triangle inequality). So
+    the search skips those moves. Returns ``(move_at, ptr, pairs)``: ``move_at[(dy + 2) * 5 + dx + 2]``
+    the index of move (dx, dy) (-1 for (0, 0)), and the (k, k2) pairs of kp at
+    ``pairs[ptr[kp]:ptr[kp + 1]]`` (k2 = -1: t is p)."""
+    move_at = np.full(25, -1, np.int64)
+    for k, (dx, dy) in enumerate(MOVES_24.tolist()):
+        move_at[(dy + 2) * 5 + dx + 2] = k
+    ptr, pairs = [0], []
+    for kx, ky in MOVES_24.tolist():
+        for k, (dx, dy) in enumerate(MOVES_24.tolist()):
+            ex, ey = kx + dx, ky + dy
+            if max(abs(ex), abs(ey)) <= 2:
+                pairs.append((k, int(move_at[(ey + 2) * 5 + ex + 2])))
+        ptr.append(len(pairs))
+    return move_at, np.array(ptr, np.int64), np.array(pairs, np.int64)
+
+
+_MOVE_AT, _DOM_PTR, _DOM_PAIRS = _dominance_table()
+
+
+def _dominance_bytes() -> np.ndarray:
+    """The dominated moves as byte look-ups: ``table[kp, j, b]`` = the moves of u (bit mask) made
+    redundant by the legal moves of p among bits ``8j … 8j + 7`` when those bits of p's mask are
+    ``b``; ``table[kp, 3, 0]`` the move back to p itself. Three look-ups per expansion then give
+    the whole mask instead of a loop over every pair."""
+    table = np.zeros((24, 4, 256), np.uint32)
+    for kp in range(24):
+        for k, k2 in _DOM_PAIRS[_DOM_PTR[kp]:_DOM_PTR[kp + 1]].tolist():
+            if k2 < 0:
+                table[kp, 3, 0] |= np.uint32(1 << k)
+                continue
+            j, bit = divmod(k2, 8)
+            for b in range(256):
+                if b >> bit & 1:
+                    table[kp, j, b] |= np.uint32(1 << k)
+    return table
+
+
+_DOM_BYTES = _dominance_bytes()
 
 
 def move_masks(blocked: np.ndarray, neighbourhood: int = 24) -> np.ndarray:
@@ -236,8 +288,9 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
             costs: np.ndarray,
             s: int, goal: int, bidirectional: bool, exact: bool, kind: int,
             ways: np.ndarray, iv: np.ndarray, ivt: np.ndarray, iveps: np.ndarray, ivw: np.ndarray,
-            guide: float, beta: float, dspan: float, alternation: int,
-            g: np.ndarray, par: np.ndarray, st: np.ndarray, pos: np.ndarray, gen: int,
+            guide: float, beta: float, dspan: float, alternation: int, links: np.ndarray,
+            link_cost: np.ndarray,
+            g: np.ndarray, par: np.ndarray, st: np.ndarray, pos: np.ndarray, hb: np.ndarray, gen: int,
             kf: np.ndarray, nf: np.ndarray, kb: np.ndarray, nb: np.ndarray):
     """Forward (from S) and, if ``bidirectional``, backward (from G) best-first search on the padded
     flat grid of a :class:`~planners.search.workspace.Workspace` (``n`` cells, row stride ``wp``;
@@ -251,6 +304,9 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
     ``st`` follow the workspace's generation stamps (``st == gen`` open, ``gen + 1`` closed); the
     open lists are indexed 4-ary heaps (``pos[me + v]`` = v's slot while it is open, decrease-key
     on a cheaper G, so each holds every open node once and ``n + 1`` entries suffice). Returns
+    ``links`` holds the jump links of §2.1.2 as directed ``(source, target)`` rows of padded flat
+    cells (both directions of each), sorted by source, with their lengths in ``link_cost``; they
+    are relaxed after the moves of their source. Returns
     ``(cost, expanded, generated, meet_u, meet_v)``: the joining link runs from ``meet_u`` (forward tree) to
     ``meet_v`` (backward tree); ``meet_u < 0`` when no path exists.
     """
@@ -265,6 +321,7 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
     balanced = exact and bidirectional
     cap_exp = np.exp(dspan) - 1.0               # exp(d_cap - ε) - 1, the penalty's ceiling / β
     nseg = iv.shape[0] - 1
+    nlinks = links.shape[0]
     # roots: S on the forward side, G on the backward side (alone in their open lists: key 0)
     g[s] = 0.0
     par[s] = -1
@@ -339,11 +396,44 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
         uy = float(u // wp)
         met = False
         bits = masks[me + u]
-        while bits:
-            k = trailing_zeros(bits)       # the next legal move
-            bits &= bits - np.uint32(1)
-            v = u + sign * offs[k]
-            ng = gu + costs[k]
+        # skip the moves dominated by the parent's own (see _dominance_table): they cannot lower G
+        p = par[me + u]
+        if p >= 0:
+            ex = sign * (u % wp - p % wp)
+            ey = sign * (u // wp - p // wp)
+            if -2 <= ex <= 2 and -2 <= ey <= 2:          # entered by a move (not a jump link)
+                kp = _MOVE_AT[(ey + 2) * 5 + ex + 2]
+                pbits = masks[me + p]
+                bits &= ~(_DOM_BYTES[kp, 0, pbits & np.uint32(255)]
+                          | _DOM_BYTES[kp, 1, (pbits >> np.uint32(8)) & np.uint32(255)]
+                          | _DOM_BYTES[kp, 2, (pbits >> np.uint32(16)) & np.uint32(255)]
+                          | _DOM_BYTES[kp, 3, 0])
+        # the jump links leaving u (§2.1.2; sorted by source, so a binary search finds them)
+        li = 0
+        hi = nlinks
+        while li < hi:
+            mid = (li + hi) >> 1
+            if links[mid, 0] < u:
+                li = mid + 1
+            else:
+                hi = mid
+        lend = li
+        while lend < nlinks and links[lend, 0] == u:
+            lend += 1
+        while bits or li < lend:
+            if bits:
+                k = trailing_zeros(bits)       # the next legal move
+                bits &= bits - np.uint32(1)
+                v = u + sign * offs[k]
+                ng = gu + costs[k]
+                x = ux + sign * mvx[k]
+                y = uy + sign * mvy[k]
+            else:
+                v = links[li, 1]               # a jump link: a straight step along an open stretch
+                ng = gu + link_cost[li]
+                li += 1
+                x = float(v % wp)
+                y = float(v // wp)
             sv = st[ot + v] if bidirectional else 0
             if bidirectional and sv >= opened:
                 if not exact and sv == closed:
@@ -380,9 +470,16 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
                     best = ng + g[ot + v]                # a connection through v (exact mode's μ)
                     meet_u = v
                     meet_v = v
-                # the piecewise evaluation F = G + H_i (Eq. 1, 6, 7)
-                x = ux + sign * mvx[k]
-                y = uy + sign * mvy[k]
+                if not fresh:
+                    # decrease-key: H_i depends on the node alone, so its cached value holds
+                    key = ng + hb[me + v] - TIE_EPS * ng
+                    if forward:
+                        _sift_up(kf, nf, pos, 0, pos[v], key, v)
+                    else:
+                        _sift_up(kb, nb, pos, n, pos[n + v], key, v)
+                    generated += 1
+                    continue
+                # the piecewise evaluation F = G + H_i (Eq. 1, 6, 7), computed once per node and side
                 if balanced:
                     # exact mode: the average potential (h(n, target) - h(n, root)) / 2 of each
                     # side; the two sides' keys sum to a lower bound on any S-G path between them
@@ -411,30 +508,37 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
                             hv += beta * cap_exp        # beyond d_cap the penalty is a constant
                         elif d > eps:
                             hv += beta * (np.exp(d - eps) - 1.0)        # penalty term C_i (Eq. 5)
+                hb[me + v] = hv
                 key = ng + hv - TIE_EPS * ng
                 if forward:
-                    if fresh:
-                        size_f += 1
-                    _sift_up(kf, nf, pos, 0, size_f - 1 if fresh else pos[v], key, v)
+                    size_f += 1
+                    _sift_up(kf, nf, pos, 0, size_f - 1, key, v)
                 else:
-                    if fresh:
-                        size_b += 1
-                    _sift_up(kb, nb, pos, n, size_b - 1 if fresh else pos[n + v], key, v)
+                    size_b += 1
+                    _sift_up(kb, nb, pos, n, size_b - 1, key, v)
                 generated += 1
         if met:
             break
     return best, expanded, generated, meet_u, meet_v
 
 
-def _join(ws: Workspace, par: np.ndarray, meet_u: int, meet_v: int, bidirectional: bool) -> np.ndarray:
-    """The path S … meet_u (forward parents), then meet_v … G (backward parents), as cells."""
-    head = trace_path(par[:ws.n], meet_u, ws.wp, PAD)
+_NO_LINKS = (np.empty((0, 2), np.int64), np.empty(0, np.float64))
+
+
+@njit(cache=True)
+def _join(par: np.ndarray, n: int, meet_u: int, meet_v: int, bidirectional: bool, wp: int,
+          pad: int) -> np.ndarray:
+    """The path S … meet_u (forward parents ``par[:n]``), then meet_v … G (backward parents
+    ``par[n:]``), as ``(N, 2)`` cells. Compiled (one call a query)."""
+    head = trace_path(par[:n], meet_u, wp, pad)
     if not bidirectional:
         return head
-    tail = trace_path(par[ws.n:], meet_v, ws.wp, PAD)[::-1]        # meet_v first, G last
-    if meet_u == meet_v:
-        tail = tail[1:]
-    return np.concatenate([head, tail])
+    tail = trace_path(par[n:], meet_v, wp, pad)[::-1]        # meet_v first, G last
+    skip = 1 if meet_u == meet_v else 0
+    path = np.empty((head.shape[0] + tail.shape[0] - skip, 2), np.int64)
+    path[:head.shape[0]] = head
+    path[head.shape[0]:] = tail[skip:]
+    return path
 
 
 # ----------------------------------------------------------------------------- per-grid state
@@ -450,6 +554,7 @@ class _GridState:
         self.offs = (MOVES_24[:, 1] * ws.wp + MOVES_24[:, 0]).astype(np.int64)   # flat move offsets
         self.buffers = SearchSide(2 * ws.n)
         self.pos = np.empty(2 * ws.n, np.int32)           # each open node's slot in its open list
+        self.h = np.empty(2 * ws.n, np.float64)           # each generated node's H_i (valid with its stamp)
         self.open_lists = (heap4_new(16), heap4_new(16))
         self._masks: dict[tuple[int, bool], np.ndarray] = {}
 
@@ -523,21 +628,63 @@ def _progress(cells, start: tuple[int, int], goal: tuple[int, int]) -> list[floa
     return [((x - start[0]) * dx + (y - start[1]) * dy) / l2 for x, y in cells]
 
 
-def _intervals(s: tuple[int, int], g: tuple[int, int], jumps: list[tuple[int, int]],
-               selection: JumpPointSelection | None, epsilon: float):
-    """The piecewise intervals (S, J1, …, Jk, G): end points, their progress t on S→G, and each
-    interval's safety band: ε widened by half the longest blocked run (d1) the line crosses inside
-    the interval, so the detour around an obstacle on the line is not penalised while the open
-    stretches keep the tight band ε."""
-    pts = [s] + [j for j in jumps if j != s and j != g] + [g]
-    ivt = _progress(pts, s, g)
-    iveps = [epsilon] * (len(pts) - 1)
-    if selection is not None and len(selection.runs):
-        mids = [((a[0] + b[0]) / 2, (a[1] + b[1]) / 2) for a, b in selection.flanks.tolist()]
-        for t, d1 in zip(_progress(mids, s, g), selection.d1.tolist(), strict=True):
-            i = min(max(bisect_right(ivt, t) - 1, 0), len(iveps) - 1)   # the run's interval
-            iveps[i] = max(iveps[i], epsilon + 0.5 * d1)
-    return np.array(pts, np.float64), np.array(ivt, np.float64), np.array(iveps, np.float64)
+@njit(cache=True)
+def _intervals(sx: int, sy: int, gx: int, gy: int, jumps: np.ndarray, flanks: np.ndarray, d1: np.ndarray,
+               epsilon: float, weight: float, dense_weight: float, pad: int):
+    """The piecewise intervals (S, J1, …, Jk, G): end points (cells, and shifted by ``pad`` for the
+    search's padded grid), their progress t on S→G, each interval's safety band — ε widened by half
+    the longest blocked run (d1) the line crosses inside the interval, so the detour around an
+    obstacle on the line is not penalised while the open stretches keep the tight band ε — and its
+    adaptive weight: ``weight`` where the interval's stretch of S→G is free, ``dense_weight`` where
+    the line crosses an obstacle inside it (its band was widened). Compiled (one call a query)."""
+    k = jumps.shape[0]
+    pts = np.empty((k + 2, 2), np.float64)
+    m = 0
+    pts[0, 0] = sx
+    pts[0, 1] = sy
+    m = 1
+    for i in range(k):
+        x = jumps[i, 0]
+        y = jumps[i, 1]
+        if (x == sx and y == sy) or (x == gx and y == gy):
+            continue
+        pts[m, 0] = x
+        pts[m, 1] = y
+        m += 1
+    pts[m, 0] = gx
+    pts[m, 1] = gy
+    m += 1
+    dx = float(gx - sx)
+    dy = float(gy - sy)
+    l2 = dx * dx + dy * dy
+    inv = 1.0 / l2 if l2 > 0.0 else 0.0
+    ivt = np.empty(m, np.float64)
+    for i in range(m):
+        ivt[i] = ((pts[i, 0] - sx) * dx + (pts[i, 1] - sy) * dy) * inv
+    iveps = np.full(m - 1, epsilon)
+    for r in range(d1.shape[0]):
+        mx = 0.5 * (flanks[r, 0, 0] + flanks[r, 1, 0])
+        my = 0.5 * (flanks[r, 0, 1] + flanks[r, 1, 1])
+        t = ((mx - sx) * dx + (my - sy) * dy) * inv
+        i = 0                                   # the run's interval: last i with ivt[i] <= t
+        while i + 1 < m - 1 and ivt[i + 1] <= t:
+            i += 1
+        iveps[i] = max(iveps[i], epsilon + 0.5 * d1[r])
+    cells = np.empty((m, 2), np.int64)
+    padded = np.empty((m, 2), np.float64)
+    for i in range(m):
+        for c in range(2):
+            cells[i, c] = int(pts[i, c])
+            padded[i, c] = pts[i, c] + pad
+    ivw = np.empty(m - 1, np.float64)
+    for i in range(m - 1):
+        ivw[i] = dense_weight if iveps[i] > epsilon else weight
+    return cells, padded, ivt, iveps, ivw
+
+
+_NO_JUMPS = np.empty((0, 2), np.int64)
+_NO_FLANKS = np.empty((0, 2, 2), np.int64)
+_NO_D1 = np.empty(0, np.float64)
 
 
 # ----------------------------------------------------------------------------- public API
@@ -568,10 +715,10 @@ def _check_options(name: str, options: dict[str, Any]) -> dict[str, Any]:
            "heuristic": None, "weight": DEFAULT_WEIGHT, "beta": DEFAULT_BETA, "epsilon": DEFAULT_EPSILON,
            "d_cap": DEFAULT_D_CAP,
            "jump_threshold": 3, "meeting_step": 10, "meeting_weight": DEFAULT_MEETING_WEIGHT,
-           "alternation": DEFAULT_ALTERNATION, "double_moves": True,
+           "alternation": DEFAULT_ALTERNATION, "double_moves": True, "jump_links": True,
            "dense_weight": DEFAULT_DENSE_WEIGHT}
     opt.update(options)
-    for key in ("jump_points", "bidirectional", "double_moves"):
+    for key in ("jump_points", "bidirectional", "double_moves", "jump_links"):
         if not isinstance(opt[key], (bool, np.bool_)):
             raise ValueError(f"{name}: option {key} must be True or False, got {opt[key]!r}")
     if opt["neighbourhood"] not in (8, 24) or isinstance(opt["neighbourhood"], bool):
@@ -631,9 +778,13 @@ def bja_star(grid: GridMap | np.ndarray, start: tuple[int, int], goal: tuple[int
     * ``alternation="strict"`` — one expansion per side in turn, or ``"cardinality"`` (the side
       with the smaller open list expands);
     * ``double_moves=True`` — ``False`` drops the moves (±2, 0), (0, ±2), (±2, ±2), which two inner
-      moves replace at the same cost (same optimum, cheaper expansions, more of them).
+      moves replace at the same cost (same optimum, cheaper expansions, more of them);
+    * ``jump_links=True`` — in the fast mode with jump points, relax the jump links (straight legal
+      steps from each open stretch's ends to its jump point, §2.1.2) like moves; the exact mode
+      never does (it is optimal for the neighbourhood alone).
 
-    ``result.info`` holds ``jump_points`` (k×2), ``meeting_node``, ``intervals`` (``points`` S, J1…G
+    ``result.info`` holds ``jump_points`` (k×2), ``jump_links`` (L×4, fast mode),
+    ``meeting_node``, ``intervals`` (``points`` S, J1…G
     and their bands ``epsilon``; ``heuristic_forward``/``_backward`` the way-points of each side's
     H), ``cost``, ``meet`` (the joining link), ``mode`` and the full ``jump_selection`` /
     ``meeting`` records.
@@ -679,15 +830,13 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     blocked = grid.blocked
     # §2.1.2 jump points and §2.1.3 meeting node (computed in both modes so they can be plotted)
     selection: JumpPointSelection | None = None
-    jumps: list[tuple[int, int]] = []
     if opt["jump_points"]:
         selection = select_jump_points(blocked, s, g, int(opt["jump_threshold"]))
-        jumps = [(x, y) for x, y in selection.jump_points.tolist()]
     meeting: MeetingNode | None = None
     if bidirectional:
         meeting = find_meeting_node(blocked, s, g, int(opt["meeting_step"]))
     info: dict[str, Any] = {
-        "mode": opt["mode"], "jump_points": np.array(jumps, np.int64).reshape(-1, 2),
+        "mode": opt["mode"], "jump_points": _NO_JUMPS if selection is None else selection.jump_points,
         "meeting_node": meeting.cell if meeting else None, "jump_selection": selection,
         "meeting": meeting, "heuristic": hname, "beta": beta, "epsilon": float(opt["epsilon"]),
         "d_cap": float(opt["d_cap"]), "neighbourhood": nbh, "bidirectional": bidirectional,
@@ -699,8 +848,12 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     # §2.1.4 the base heuristic H leads each side to its target through the meeting node
     rows, (fpts, bpts) = _guidance(s, g, meeting.cell if bidirectional and not exact else None, kind)
     # ... and the piecewise intervals (S, J1, ..., Jk, G) carry the penalty term, each with its band
-    iv, ivt, iveps = _intervals(s, g, jumps, selection, float(opt["epsilon"]))
-    info["intervals"] = {"points": iv.astype(np.int64), "epsilon": iveps,
+    jp, flanks, d1 = (_NO_JUMPS, _NO_FLANKS, _NO_D1) if selection is None else (
+        selection.jump_points, selection.flanks, selection.d1)
+    dense = weight if opt["dense_weight"] is None or exact else float(opt["dense_weight"])
+    points, iv, ivt, iveps, ivw = _intervals(s[0], s[1], g[0], g[1], jp, flanks, d1, float(opt["epsilon"]),
+                                             weight, dense, PAD)
+    info["intervals"] = {"points": points, "epsilon": iveps,
                          "heuristic_forward": np.array(fpts, np.int64)}
     if bidirectional:
         info["intervals"]["heuristic_backward"] = np.array(bpts, np.int64)
@@ -710,11 +863,11 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
     ws = state.ws
     masks = state.masks(nbh, opt["double_moves"])
     ways = np.array(rows)
-    # the adaptive weights: `weight` where the interval's stretch of S→G is free, `dense_weight`
-    # where the line crosses an obstacle inside it (its band was widened)
-    dense = weight if opt["dense_weight"] is None or exact else float(opt["dense_weight"])
-    ivw = np.where(iveps > float(opt["epsilon"]), dense, weight)
-    iv += PAD
+    # §2.1.2 the jump links along the open stretches of S→G (the fast mode's; the exact mode stays
+    # optimal for the neighbourhood alone)
+    links, link_cost = _NO_LINKS
+    if selection is not None and opt["jump_links"] and not exact:
+        info["jump_links"], links, link_cost = jump_link_table(blocked, selection, ws.wp, PAD)
     with ws.lock:
         buf = state.buffers
         gen = buf.next_gen()
@@ -723,9 +876,9 @@ def _bja(grid: GridMap | np.ndarray, start, goal, name: str, options: dict[str, 
             masks, ws.n, ws.wp, state.offs, _MOVES_X, _MOVES_Y, _COSTS_24, ws.index(s), ws.index(g),
             bidirectional, exact, kind, ways, iv, ivt, iveps, ivw, float(opt["meeting_weight"]), beta,
             float(opt["d_cap"]) - float(opt["epsilon"]),
-            ALTERNATIONS.index(opt["alternation"]), buf.g, buf.parent, buf.stamp, state.pos, gen,
-            kf, nf, kb, nb)
-        path = _join(ws, buf.parent, meet_u, meet_v, bidirectional) if meet_u >= 0 else None
+            ALTERNATIONS.index(opt["alternation"]), links, link_cost, buf.g, buf.parent, buf.stamp,
+            state.pos, state.h, gen, kf, nf, kb, nb)
+        path = _join(buf.parent, ws.n, meet_u, meet_v, bidirectional, ws.wp, PAD) if meet_u >= 0 else None
     dt = time.perf_counter() - t0
     if path is None:
         return PlanResult.failure(f"no path from {s} to {g}: the goal is not reachable", method=name,
