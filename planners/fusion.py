@@ -91,6 +91,12 @@ class FusionConfig:
     mover patrolling the corridor ahead, or a corner the car cannot round), the replan after backing
     up closes the next ``stuck_block`` m of the path, so the car takes another way round if there is
     one at most twice (+5 m) as long; 0 turns it off.
+
+    ``jump_links``: let a BJA* global method use its jump links (straight steps of any length along
+    the open stretches of S→G, see :mod:`planners.search.bja_star`). Off for the car: such a step
+    may pass closer to a corner of the inflated grid than any 24-neighbourhood move, and on the
+    Oncoming road it keeps the reference on the S→G line (expert over seeds 0-199: Oncoming 99.0 %
+    without against 93.5 % with them; Crossing 100 % both; Mixed 97.0 % against 97.5 %).
     """
 
     global_method: str = "bja_star"
@@ -117,6 +123,7 @@ class FusionConfig:
     stall_speed: float = 0.05
     stuck_block: float = 5.0
     stuck_radius: float = 1.5
+    jump_links: bool = False
 
     def __post_init__(self) -> None:
         if self.global_method not in METHODS:
@@ -125,7 +132,7 @@ class FusionConfig:
                 f"choose one of {sorted(METHODS)}")
         for f in fields(self):
             val = getattr(self, f.name)
-            if f.name in ("global_method", "smoothing", "conflict_check", "avoid_narrow") or val is None:
+            if isinstance(val, (str, bool)) or val is None:
                 continue
             if not (np.isfinite(val) and val >= 0):
                 raise ValueError(f"FusionConfig.{f.name} must be finite and >= 0, got {val}")
@@ -385,7 +392,8 @@ class BJADWAPlanner:
                 g = _with_free(g, self._plan_grid.blocked, (start, goal))
             if not (g.is_free(start) and g.is_free(goal)):
                 continue
-            result = plan(g, start, goal, method=method)
+            opts = {"jump_links": self.config.jump_links} if method.startswith("bja_star") else {}
+            result = plan(g, start, goal, method=method, **opts)
             if not result.success:
                 continue
             if base is self._wide_grid:
