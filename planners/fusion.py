@@ -97,6 +97,12 @@ class FusionConfig:
     first keeps off the patrol line (``MovingObstacles.patrol_ends``) of every mover that yields to
     the car (``MovingObstacles.yields``), is within ``blocker_range`` and has the car in its way,
     if such a path is at most twice (+5 m) as long (:meth:`BJADWAPlanner._around_patrol`).
+
+    ``jump_links``: let a BJA* global method use its jump links (straight steps of any length along
+    the open stretches of S→G, see :mod:`planners.search.bja_star`). Off for the car: such a step
+    may pass closer to a corner of the inflated grid than any 24-neighbourhood move, and on the
+    Oncoming road it keeps the reference on the S→G line (expert over seeds 0-199: Oncoming 99.0 %
+    without against 93.5 % with them; Crossing 100 % both; Mixed 97.0 % against 97.5 %).
     """
 
     global_method: str = "bja_star"
@@ -124,6 +130,7 @@ class FusionConfig:
     stuck_block: float = 5.0
     stuck_radius: float = 1.5
     yield_room: bool = True
+    jump_links: bool = False
 
     def __post_init__(self) -> None:
         if self.global_method not in METHODS:
@@ -392,7 +399,8 @@ class BJADWAPlanner:
                 g = _with_free(g, self._plan_grid.blocked, (start, goal))
             if not (g.is_free(start) and g.is_free(goal)):
                 continue
-            result = plan(g, start, goal, method=method)
+            opts = {"jump_links": self.config.jump_links} if method.startswith("bja_star") else {}
+            result = plan(g, start, goal, method=method, **opts)
             if not result.success:
                 continue
             if base is self._wide_grid:
