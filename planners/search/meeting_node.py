@@ -84,23 +84,25 @@ def find_meeting_node(blocked: np.ndarray, start: tuple[int, int], goal: tuple[i
     lo, hi = 0.0, float(step)
     far = math.hypot(max(mx, w - 1 - mx), max(my, h - 1 - my))
     radii.append(hi)
-    while len(_free_within(blocked, mx, my, hi)) == 0:
+    cand = _free_within(blocked, mx, my, hi)
+    while len(cand) == 0:
         if hi > far:
             raise ValueError("the grid has no free cell")  # unreachable: S is free
         lo, hi = hi, hi + step
         radii.append(hi)
+        cand = _free_within(blocked, mx, my, hi)
     # The last step overshot by up to m: halve it (m/2, m/4, ...) until the circle is tight to
-    # one cell. Invariant: no free cell within lo, some within hi, hi - lo == s.
+    # one cell. Invariant: no free cell within lo, ``cand`` = the free cells within hi, hi - lo == s.
     s = float(step)
     while hi - lo > 1.0:
         s /= 2.0
         r = lo + s
         radii.append(r)
-        if len(_free_within(blocked, mx, my, r)) > 0:
-            hi = r
+        inner = _free_within(blocked, mx, my, r)
+        if len(inner) > 0:
+            hi, cand = r, inner
         else:
             lo = r
-    cand = _free_within(blocked, mx, my, hi)
     radius = hi
     # the smallest Manhattan "substitution value" |S−L|₁ + |L−G|₁ (Eq. 2), then nearest the midpoint
     subst = (np.abs(cand[:, 0] - sx) + np.abs(cand[:, 1] - sy)
