@@ -66,6 +66,19 @@ class Trace:
     goal: np.ndarray
 
 
+def _write_rows_csv(path: str | Path, env_id: str, rows_by_policy: dict[str, list[dict[str, Any]]]) -> Path:
+    """Write per-episode rows as CSV, one line per (policy, episode)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=["policy", "env_id", *COLUMNS])
+        writer.writeheader()
+        for policy, rows in rows_by_policy.items():
+            for row in rows:
+                writer.writerow({"policy": policy, "env_id": env_id, **row})
+    return path
+
+
 @dataclass
 class EvaluationReport:
     """Rows per episode, aggregates and (for the first few episodes) traces of one policy on one env."""
@@ -89,14 +102,7 @@ class EvaluationReport:
 
     def to_csv(self, path: str | Path) -> Path:
         """Write the per-episode rows as CSV."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with path.open("w", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=["policy", "env_id", *COLUMNS])
-            writer.writeheader()
-            for row in self.rows:
-                writer.writerow({"policy": self.policy, "env_id": self.env_id, **row})
-        return path
+        return _write_rows_csv(path, self.env_id, {self.policy: self.rows})
 
     def to_dict(self) -> dict[str, Any]:
         return {"policy": self.policy, "env_id": self.env_id, "config": self.config,
@@ -135,15 +141,7 @@ class Comparison:
         return format_table({k: r.aggregates() for k, r in self.reports.items()}, title=self.env_id)
 
     def to_csv(self, path: str | Path) -> Path:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with path.open("w", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=["policy", "env_id", *COLUMNS])
-            writer.writeheader()
-            for name, rep in self.reports.items():
-                for row in rep.rows:
-                    writer.writerow({"policy": name, "env_id": self.env_id, **row})
-        return path
+        return _write_rows_csv(path, self.env_id, {k: r.rows for k, r in self.reports.items()})
 
     def to_json(self, path: str | Path) -> Path:
         path = Path(path)
