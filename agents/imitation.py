@@ -33,8 +33,9 @@ import numpy as np
 from agents.training import actor_parameters, build_model, make_env, set_torch_threads
 
 #: behaviour-cloning losses: deterministic action by mean-squared error or absolute error, or the
-#: Gaussian's negative log-likelihood (mean and std)
-BC_LOSSES = ("mse", "l1", "nll")
+#: Gaussian's negative log-likelihood (mean and std); "ce": the cross-entropy of a categorical clone's
+#: grid labels (``behaviour_clone(..., action_grid=...)``)
+BC_LOSSES = ("mse", "l1", "nll", "ce")
 
 #: observations: one array ``[N, ...]``, or for a ``Dict`` observation space a dict of them
 Observations = np.ndarray | dict[str, np.ndarray]
@@ -313,6 +314,10 @@ def collect_demonstrations(env_id: str, n_episodes: int, seed: int = 0, config: 
         raise ValueError(f"driver_fraction must be in [0, 1], got {driver_fraction!r}")
     env = make_env(env_id, config, frames)
     rng = np.random.default_rng(int(seed))
+    if driver is not None:
+        from agents.policies import env_policy
+
+        driver = env_policy(driver, env)  # a categorical clone drives through its command grid
     low, high = env.action_space.low, env.action_space.high
     try:
         actor = _resolve_policy(policy, env)
@@ -363,7 +368,7 @@ def _bc_loss(model, algo: str, loss: str, obs, actions, weights=None):
     policy = model.policy
     if algo == "ppo":
         dist = policy.get_distribution(obs)
-        per_sample = (-dist.log_prob(actions) if loss == "nll"
+        per_sample = (-dist.log_prob(actions) if loss in ("nll", "ce")
                       else _point_loss(loss, dist.distribution.mean, actions))
     else:
         actor = policy.actor
@@ -394,7 +399,7 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
                     seed: int = 0, env=None, batch_size: int = 256, learning_rate: float = 1e-3,
                     held_out: float = 0.1, loss: str = "mse", log_std_init: float = -1.6,
                     value_pretrain: bool = True, keyframe_weight: float = 0.0,
-                    hyperparams: dict[str, Any] | None = None,
+                    hyperparams: dict[str, Any] | None = None, action_grid: tuple[int, int] | None = None,
                     torch_threads: int | None = 1, device: str = "cpu", verbose: int = 0):
     """Train an SB3 ``algo`` policy network to imitate ``demos``; return the SB3 model.
 
@@ -415,6 +420,15 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
             gap — weigh more than the long stretches of steady driving or waiting (keyframe
             weighting, Wen et al. 2021, against the "copycat" inertia of plain cloning); 0 = none.
         hyperparams: SB3 constructor overrides (e.g. ``policy_kwargs``), as in :func:`agents.train`.
+        action_grid: ``(speeds, steers)``: clone a *categorical* policy instead — a PPO model with
+            action space ``MultiDiscrete([speeds, steers])`` (even grids over the vehicle's speed
+            and steering ranges, :class:`bjadwa_env.action.MultiDiscreteAction`) trained by
+            cross-entropy (``loss`` "ce"; the default "mse" is read as "ce") on the grid command
+            nearest to each expert action. Where the expert's speed is bimodal given the
+            observation (wait for traffic or go into the gap), the mode of a categorical picks one
+            instead of regressing to "half speed into the gap". The env stays continuous: the model
+            drives it through :class:`agents.policies.GridCommandPolicy`, which ``load_policy``,
+            ``evaluate``/``compare``, DAgger and :func:`clone_success` apply by themselves.
         torch_threads: ``torch.set_num_threads`` (None: torch's default).
 
     The model has ``model.bc_history``: per-epoch ``train_loss``, ``val_loss`` (NaN without a
@@ -430,10 +444,28 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
     if not isinstance(epochs, int | np.integer) or epochs < 1:
         raise ValueError(f"epochs must be a positive integer, got {epochs!r}")
     algo = algo.lower() if isinstance(algo, str) else algo
+    grid = None
+    if action_grid is not None:
+        if algo != "ppo":
+            raise ValueError(f"action_grid needs algo 'ppo' (a categorical policy), got {algo!r}")
+        if loss not in ("mse", "ce"):
+            raise ValueError(f"action_grid clones by cross-entropy: loss must be 'ce', got {loss!r}")
+        loss = "ce"
+    elif loss == "ce":
+        raise ValueError("loss 'ce' needs action_grid=(speeds, steers)")
     set_torch_threads(torch_threads)
     torch.manual_seed(int(seed))
     own_env = env is None
     env = make_env(demos.env_id, demos.config, demos.frames) if own_env else env
+    if action_grid is not None:
+        from agents.policies import command_grid, grid_command_env
+
+        try:
+            speeds, steers = action_grid
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"action_grid must be (speeds, steers), got {action_grid!r}") from exc
+        env = grid_command_env(env, speeds, steers)
+        grid = command_grid(env.action_space, env.env)
     try:
         model = build_model(algo, env, seed=seed, hyperparams=hyperparams, device=device)
     finally:
@@ -458,6 +490,10 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
         weights = d.keyframe_weights(keyframe_weight) if keyframe_weight else None
         if d.weights is not None:
             weights = d.weights if weights is None else weights * d.weights
+        if grid is not None:  # the grid command nearest to each expert action: the class label
+            return (policy.obs_to_tensor(d.observations)[0],
+                    torch.as_tensor(grid.labels(d.actions), dtype=torch.long, device=dev),
+                    None if weights is None else torch.as_tensor(weights, dtype=torch.float32, device=dev))
         return (policy.obs_to_tensor(d.observations)[0],
                 torch.as_tensor(actions, dtype=torch.float32, device=dev),
                 None if weights is None else torch.as_tensor(weights, dtype=torch.float32, device=dev))
@@ -481,6 +517,8 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
         with torch.no_grad():
             l_val = float(_bc_loss(model, algo, loss, obs, act, weights))
         pred, _ = model.predict(val_demos.observations, deterministic=True)
+        if grid is not None:
+            pred = grid.continuous_actions(pred)
         return l_val, float(np.mean((pred - val_demos.actions) ** 2))
 
     best, best_state = np.inf, None
@@ -510,7 +548,7 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
         if verbose:
             print(f"BC epoch {epoch + 1}/{epochs}: train {history['train_loss'][-1]:.5f} val {l_val:.5f}")
     policy.load_state_dict(best_state)
-    if algo == "ppo" and loss != "nll":
+    if algo == "ppo" and loss not in ("nll", "ce"):
         with torch.no_grad():
             policy.log_std.fill_(float(log_std_init))
     if algo == "ppo" and value_pretrain:
@@ -518,6 +556,8 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
     policy.set_training_mode(False)
     model.bc_history = history
     model.bjadwa_frames = int(demos.frames)
+    if grid is not None:
+        model.bjadwa_action_grid = (len(grid.speeds), len(grid.steers))
     return model
 
 
@@ -565,14 +605,17 @@ def clone_success(model, env_id: str, n_episodes: int, seed: int,
     """Closed-loop success rate (``info["is_success"]`` at the end) of ``model`` driving alone,
     deterministically, on episodes ``reset(seed=seed + i)``; no expert labels, so these episodes do
     not count towards a demonstration budget."""
+    from agents.policies import env_policy
+
     env = make_env(env_id, config, frames)
+    policy = env_policy(model, env)  # a categorical clone drives through its command grid
     successes = []
     try:
         for i in range(int(n_episodes)):
             obs, _ = env.reset(seed=int(seed) + i)
             done, info = False, {}
             while not done:
-                action, _ = model.predict(obs, deterministic=True)
+                action, _ = policy.predict(obs, deterministic=True)
                 obs, _, terminated, truncated, info = env.step(action)
                 done = terminated or truncated
             successes.append(bool(info.get("is_success", False)))

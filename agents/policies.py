@@ -97,3 +97,80 @@ class FrameStackPolicy:
         stacked = self.history.reset(observation) if start else self.history.push(observation)
         self._started = True
         return self.model.predict(stacked, state=state, deterministic=deterministic)[0], state
+
+
+def command_grid(model_space: Any, env: Any):
+    """The :class:`bjadwa_env.action.MultiDiscreteAction` through which a model with action space
+    ``model_space`` (``MultiDiscrete([speeds, steers])``) drives ``env``'s continuous ``Box(2)``
+    action (the grid spans the env's vehicle limits); None when ``model_space`` is no such grid or
+    the env is not a continuous bjadwa env."""
+    from gymnasium import spaces
+
+    from bjadwa_env.action import ContinuousAction, MultiDiscreteAction
+
+    base = getattr(env, "unwrapped", env)
+    if not (isinstance(model_space, spaces.MultiDiscrete) and model_space.shape == (2,)
+            and isinstance(getattr(base, "action_type", None), ContinuousAction)):
+        return None
+    speeds, steers = (int(n) for n in model_space.nvec)
+    return MultiDiscreteAction(base.config.vehicle, speeds, steers)
+
+
+class GridCommandPolicy:
+    """A model with a ``MultiDiscrete([speeds, steers])`` action space (a categorical behaviour
+    clone, :func:`agents.imitation.behaviour_clone` with ``action_grid``) driving a continuous
+    bjadwa env: ``predict`` returns the env's ``Box`` action of the model's grid command.
+
+    ``predict`` follows stable-baselines3's signature for one env (unbatched observations);
+    ``.model`` is the wrapped model (or policy, e.g. a :class:`FrameStackPolicy`).
+    """
+
+    def __init__(self, model: Any, env: Any) -> None:
+        self.grid = command_grid(model.action_space, env)
+        if self.grid is None:
+            raise ValueError(f"GridCommandPolicy needs a model with a MultiDiscrete([speeds, steers]) action "
+                             f"space and a continuous bjadwa env, got {model.action_space} and "
+                             f"{getattr(env, 'action_space', None)}")
+        self.model = model
+        self.observation_space = getattr(model, "observation_space", env.observation_space)
+        self.action_space = env.action_space
+
+    def reset(self) -> None:
+        """Forget the episode (passed on to a wrapped policy that keeps a history)."""
+        if hasattr(self.model, "reset"):
+            self.model.reset()
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[Any, Any]:
+        import numpy as np
+
+        action, state = self.model.predict(observation, state=state, episode_start=episode_start,
+                                           deterministic=deterministic)
+        return self.grid.continuous_action(np.asarray(action, dtype=np.int64).reshape(2)), state
+
+
+def env_policy(model: Any, env: Any) -> Any:
+    """``model`` as a policy for ``env``: wrapped in :class:`GridCommandPolicy` when it acts on a
+    command grid and ``env`` is continuous, else ``model`` itself."""
+    if command_grid(getattr(model, "action_space", None), env) is not None:
+        return GridCommandPolicy(model, env)
+    return model
+
+
+def grid_command_env(env: Any, speeds: int, steers: int) -> Any:
+    """``env`` (a continuous bjadwa env) behind a ``gym.ActionWrapper`` whose action space is
+    ``MultiDiscrete([speeds, steers])``, each grid action executed as its continuous command:
+    the spaces a categorical clone is built on."""
+    import gymnasium as gym
+
+    from bjadwa_env.action import ContinuousAction, MultiDiscreteAction
+
+    base = env.unwrapped
+    if not isinstance(getattr(base, "action_type", None), ContinuousAction):
+        raise ValueError(f"a command grid needs a bjadwa env with the continuous action type, got "
+                         f"{env.action_space}")
+    wrapper = gym.ActionWrapper(env)
+    grid = MultiDiscreteAction(base.config.vehicle, speeds, steers)
+    wrapper.action_space = grid.space
+    wrapper.action = grid.continuous_action
+    return wrapper

@@ -328,7 +328,10 @@ def load_policy(path: str | os.PathLike, env=None, algo: str | None = None, devi
     Returns the model (use ``model.predict(obs, deterministic=True)``; call
     ``model.set_env(...)`` to train it further). A model trained on stacked frames
     (:func:`model_frames` > 1) given an env without them comes back wrapped in
-    :class:`agents.policies.FrameStackPolicy`, which stacks the env's observations itself.
+    :class:`agents.policies.FrameStackPolicy`, which stacks the env's observations itself; a
+    categorical clone (action space ``MultiDiscrete([speeds, steers])``) given a continuous bjadwa
+    env comes back wrapped in :class:`agents.policies.GridCommandPolicy`, which returns the env's
+    continuous action of its grid command.
     """
     path = Path(path)
     if not path.exists() and path.with_suffix(".zip").exists():
@@ -351,17 +354,25 @@ def load_policy(path: str | os.PathLike, env=None, algo: str | None = None, devi
             stack = stacked_space(env.observation_space, frames) == model.observation_space
         except ValueError:
             stack = False
+    from agents.policies import command_grid
+
+    grid = command_grid(model.action_space, env) is not None
     for what, theirs, ours in (("observation", model.observation_space, env.observation_space),
                                ("action", model.action_space, env.action_space)):
-        if theirs != ours and not (stack and what == "observation"):
+        if theirs != ours and not (stack and what == "observation") and not (grid and what == "action"):
             extra = f" ({frames} stacked frames)" if frames > 1 and what == "observation" else ""
             raise ValueError(f"{path}: the model was trained on {what} space {theirs}{extra}, "
                              f"but the env has {what} space {ours}")
+    policy = model
     if stack:
         from agents.policies import FrameStackPolicy
 
-        return FrameStackPolicy(model, env.observation_space)
-    return model
+        policy = FrameStackPolicy(model, env.observation_space)
+    if grid:
+        from agents.policies import GridCommandPolicy
+
+        policy = GridCommandPolicy(policy, env)
+    return policy
 
 
 def read_learning_curve(log_dir: str | os.PathLike) -> dict[str, np.ndarray]:

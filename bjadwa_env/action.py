@@ -85,3 +85,74 @@ def action_type(cfg, vehicle: VehicleConfig) -> ContinuousAction | DiscreteActio
     if cfg.type == "discrete":
         return DiscreteAction(vehicle, cfg.speeds, cfg.steers)
     return ContinuousAction(vehicle)
+
+
+class MultiDiscreteAction:
+    """``MultiDiscrete([speeds, steers])``: action ``(i, j)`` commands speed ``i`` of an even grid
+    on ``[min_speed, max_speed]`` and steering ``j`` of an even grid on ``[-max_steer, max_steer]``.
+
+    Not an env action type (the envs stay continuous): it is the action space of a *categorical*
+    behaviour clone (``agents.imitation.behaviour_clone(..., action_grid=(speeds, steers))``),
+    whose speed decision — wait or go — is a choice between bins instead of a regressed mean, and
+    whose steering keeps a fine grid. :meth:`to_action` gives the nearest grid command,
+    :meth:`labels` does so for a batch of the env's continuous actions, and
+    :meth:`continuous_action` maps a grid action back onto the env's ``Box`` action, so such a
+    model drives the continuous env (``agents.policies.GridCommandPolicy``).
+    """
+
+    def __init__(self, vehicle: VehicleConfig, speeds: int, steers: int):
+        for name, n in (("speeds", speeds), ("steers", steers)):
+            if not isinstance(n, int | np.integer) or isinstance(n, bool) or not 2 <= n <= 256:
+                raise ValueError(f"MultiDiscreteAction: {name} must be an integer in [2, 256], got {n!r}")
+        self.speeds = np.linspace(vehicle.min_speed, vehicle.max_speed, int(speeds))
+        self.steers = np.linspace(-vehicle.max_steer, vehicle.max_steer, int(steers))
+        self.continuous = ContinuousAction(vehicle)
+        self.space = spaces.MultiDiscrete([int(speeds), int(steers)])
+
+    def _indices(self, action) -> tuple[int, int]:
+        a = np.asarray(action)
+        if a.shape != (2,) or not np.issubdtype(a.dtype, np.integer):
+            raise ValueError(f"action must be 2 integers (speed bin, steering bin), got {action!r}")
+        i, j = int(a[0]), int(a[1])
+        if not (0 <= i < len(self.speeds) and 0 <= j < len(self.steers)):
+            raise ValueError(f"action {action!r} is outside the grid [0, {len(self.speeds)}) x "
+                             f"[0, {len(self.steers)})")
+        return i, j
+
+    def to_command(self, action) -> tuple[float, float]:
+        """``(v_cmd, δ_cmd)`` of grid action ``(i, j)`` (integers in range, else ``ValueError``)."""
+        i, j = self._indices(action)
+        return float(self.speeds[i]), float(self.steers[j])
+
+    def to_action(self, v: float, delta: float) -> np.ndarray:
+        """The grid action ``[i, j]`` (int64) nearest to the command ``(v, δ)``."""
+        return np.array([np.argmin(np.abs(self.speeds - float(v))),
+                         np.argmin(np.abs(self.steers - float(delta)))], dtype=np.int64)
+
+    def labels(self, actions: np.ndarray) -> np.ndarray:
+        """``[N, 2]`` int64: the grid action nearest to each of the env's continuous actions
+        ``[N, 2]`` (clipped to [-1, 1] like the env does; NaN/inf → ``ValueError``)."""
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.ndim != 2 or actions.shape[1] != 2 or not np.all(np.isfinite(actions)):
+            raise ValueError(f"labels needs finite continuous actions of shape [N, 2], got shape "
+                             f"{actions.shape}")
+        a = np.clip(actions, -1.0, 1.0)
+        c = self.continuous
+        v = c.v_lo + 0.5 * (a[:, 0] + 1.0) * (c.v_hi - c.v_lo)
+        delta = a[:, 1] * c.d_max
+        i = np.argmin(np.abs(v[:, None] - self.speeds[None, :]), axis=1)
+        j = np.argmin(np.abs(delta[:, None] - self.steers[None, :]), axis=1)
+        return np.stack([i, j], axis=1).astype(np.int64)
+
+    def continuous_action(self, action) -> np.ndarray:
+        """The env's continuous ``Box`` action commanding grid action ``(i, j)``."""
+        return self.continuous.to_action(*self.to_command(action))
+
+    def continuous_actions(self, actions: np.ndarray) -> np.ndarray:
+        """``[N, 2]`` float32: the env's continuous actions of a batch of grid actions ``[N, 2]``
+        (indices are taken as given: use :meth:`to_command` to validate one)."""
+        idx = np.asarray(actions, dtype=np.int64).reshape(-1, 2)
+        c = self.continuous
+        a_v = 2.0 * (self.speeds[idx[:, 0]] - c.v_lo) / (c.v_hi - c.v_lo) - 1.0
+        a_d = self.steers[idx[:, 1]] / c.d_max
+        return np.clip(np.stack([a_v, a_d], axis=1), -1.0, 1.0).astype(np.float32)
