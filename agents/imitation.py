@@ -699,7 +699,8 @@ def dagger(env_id: str, n_episodes: int, rounds: int | list[int] = 2, seed: int 
            config: dict[str, Any] | None = None, expert=None, algo: str = "ppo", epochs: int = 50,
            initial_fraction: float = 0.5, keep: str = "last", select_episodes: int = 0,
            select_seed: int = 1000, action_noise: float = 0.0, frames: int = 1,
-           failure_weight: float = 0.0, failure_horizon: int = 30, verbose: int = 0, **bc_kwargs: Any):
+           failure_weight: float = 0.0, failure_horizon: int = 30, failure_drop: int = 0,
+           clone_seed: int | None = None, verbose: int = 0, **bc_kwargs: Any):
     """Behaviour cloning with DAgger (Ross et al. 2011): a budget of ``n_episodes`` expert-labelled
     episodes, the first ``initial_fraction`` of them driven by the expert (with DART noise
     ``action_noise``, if any), the rest split over ``rounds`` rounds driven by the current clone
@@ -707,7 +708,12 @@ def dagger(env_id: str, n_episodes: int, rounds: int | list[int] = 2, seed: int 
     each round. ``rounds`` is a count (the rest split evenly) or a list of episodes per round.
     ``frames > 1``: the clone sees that many stacked observations (:mod:`bjadwa_env.wrappers`).
     ``failure_weight > 0``: in the clone-driven episodes, the last ``failure_horizon`` steps before
-    a collision weigh ``1 + failure_weight`` (:func:`failure_weights`).
+    a collision weigh ``1 + failure_weight`` (:func:`failure_weights`). ``failure_drop > 0``: the
+    last ``failure_drop`` steps before each such collision weigh 0 instead — labels from states past
+    the point of no return, where the expert's answer (brake hard on the road) is one it never
+    gives in its own episodes and would be taught as the thing to do there. ``clone_seed``: the
+    seed of every cloning run (network initialisation, minibatches, held-out split; default
+    ``seed``, which also seeds the episodes), to vary the training apart from the data.
 
     ``keep="last"`` returns the clone trained on all the data. ``keep="best"`` returns the best
     iterate (later wins ties), since a clone's closed-loop success varies a lot between iterates:
@@ -733,6 +739,8 @@ def dagger(env_id: str, n_episodes: int, rounds: int | list[int] = 2, seed: int 
                          f"{failure_horizon!r}")
     if select_episodes < 0:
         raise ValueError(f"select_episodes must be >= 0, got {select_episodes}")
+    if not isinstance(failure_drop, int | np.integer) or failure_drop < 0:
+        raise ValueError(f"failure_drop must be an integer >= 0, got {failure_drop!r}")
     if isinstance(rounds, int | np.integer):
         if rounds < 0:
             raise ValueError(f"rounds must be >= 0, got {rounds}")
@@ -758,8 +766,8 @@ def dagger(env_id: str, n_episodes: int, rounds: int | list[int] = 2, seed: int 
     for r in range(len(per_round) + 1):
         if r == len(per_round) and keep == "best" and not select and measured:
             break  # the final aggregate clone would go unmeasured
-        model = behaviour_clone(Demonstrations.concatenate(parts), algo=algo, epochs=epochs, seed=seed,
-                                **bc_kwargs)
+        model = behaviour_clone(Demonstrations.concatenate(parts), algo=algo, epochs=epochs,
+                                seed=seed if clone_seed is None else clone_seed, **bc_kwargs)
         if select:
             score = clone_success(model, env_id, select_episodes, select_seed, config, frames)
             log[r]["select_success"] = score
@@ -774,6 +782,9 @@ def dagger(env_id: str, n_episodes: int, rounds: int | list[int] = 2, seed: int 
                                       frames=frames)
         if failure_weight:
             part.weights = failure_weights(part, failure_weight, failure_horizon)
+        if failure_drop:
+            part.weights = (np.ones(part.n_steps) if part.weights is None else part.weights) \
+                * (failure_weights(part, -1.0, failure_drop) > 0)
         next_seed += n
         parts.append(part)
         if not select:

@@ -132,3 +132,43 @@ def test_dagger_drives_the_categorical_clone_through_its_grid():
 def test_bad_categorical_options_are_clear_errors(lane_demos, kwargs, match):
     with pytest.raises(ValueError, match=match):
         behaviour_clone(lane_demos, epochs=1, hyperparams=ARCH, **kwargs)
+
+
+class Crasher:
+    """Full speed, full lock: drives into the wall (and so does its clone)."""
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return np.array([1.0, 1.0], dtype=np.float32), state
+
+
+def test_failure_drop_zeroes_the_last_steps_before_a_clone_crash():
+    from agents.imitation import dagger
+
+    kwargs = {"n_episodes": 3, "rounds": [2], "seed": 0, "config": CONFIG, "expert": Crasher(), "epochs": 5,
+              "learning_rate": 1e-2, "hyperparams": ARCH}
+    _, plain = dagger("bjadwa/Oncoming-v0", **kwargs)
+    _, dropped = dagger("bjadwa/Oncoming-v0", **kwargs, failure_drop=4)
+    assert plain.weights is None
+    rounds = dropped.subset(np.arange(1, 3))  # the two clone-driven episodes
+    assert rounds.collisions.all()
+    expected = np.ones(rounds.n_steps)
+    for end in rounds.episode_starts + rounds.lengths:
+        expected[end - 4:end] = 0.0
+    np.testing.assert_array_equal(rounds.weights, expected)
+    np.testing.assert_array_equal(dropped.weights[:dropped.lengths[0]], 1.0)  # the expert-driven episode
+    with pytest.raises(ValueError, match="failure_drop"):
+        dagger("bjadwa/Oncoming-v0", **kwargs, failure_drop=-1)
+
+
+def test_clone_seed_varies_the_training_but_not_the_episodes():
+    from agents.imitation import dagger
+
+    kwargs = {"n_episodes": 2, "rounds": [1], "seed": 0, "config": CONFIG, "expert": LaneKeeper(),
+              "epochs": 1,
+              "hyperparams": ARCH}
+    m0, d0 = dagger("bjadwa/Oncoming-v0", **kwargs)
+    m1, d1 = dagger("bjadwa/Oncoming-v0", **kwargs, clone_seed=1)
+    np.testing.assert_array_equal(d0.seeds, d1.seeds)
+    np.testing.assert_array_equal(d0.actions[:d0.lengths[0]], d1.actions[:d1.lengths[0]])
+    w0 = m0.policy.action_net.weight.detach().numpy()
+    assert not np.allclose(w0, m1.policy.action_net.weight.detach().numpy())
