@@ -400,7 +400,6 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
                     held_out: float = 0.1, loss: str = "mse", log_std_init: float = -1.6,
                     value_pretrain: bool = True, keyframe_weight: float = 0.0,
                     hyperparams: dict[str, Any] | None = None, action_grid: tuple[int, int] | None = None,
-                    ensemble: int = 1,
                     torch_threads: int | None = 1, device: str = "cpu", verbose: int = 0):
     """Train an SB3 ``algo`` policy network to imitate ``demos``; return the SB3 model.
 
@@ -430,9 +429,6 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
             instead of regressing to "half speed into the gap". The env stays continuous: the model
             drives it through :class:`agents.policies.GridCommandPolicy`, which ``load_policy``,
             ``evaluate``/``compare``, DAgger and :func:`clone_success` apply by themselves.
-        ensemble: PPO with a Gaussian policy: train this many clones (seeds ``seed``,
-            ``seed + 1``, ...; each holds out its own episodes) and return their ensemble as one
-            model whose action mean is the members' average (:func:`merge_ensemble`); 1 = one clone.
         torch_threads: ``torch.set_num_threads`` (None: torch's default).
 
     The model has ``model.bc_history``: per-epoch ``train_loss``, ``val_loss`` (NaN without a
@@ -443,23 +439,6 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
 
     if isinstance(demos, str | os.PathLike):
         demos = Demonstrations.load(demos)
-    if not isinstance(ensemble, int | np.integer) or ensemble < 1:
-        raise ValueError(f"ensemble must be a positive integer, got {ensemble!r}")
-    if ensemble > 1:
-        if algo != "ppo" or action_grid is not None:
-            raise ValueError("ensemble > 1 needs algo 'ppo' with a Gaussian (continuous) policy")
-        members = [behaviour_clone(demos, algo=algo, epochs=epochs, seed=int(seed) + k, env=env,
-                                   batch_size=batch_size, learning_rate=learning_rate, held_out=held_out,
-                                   loss=loss, log_std_init=log_std_init, value_pretrain=value_pretrain,
-                                   keyframe_weight=keyframe_weight, hyperparams=hyperparams,
-                                   torch_threads=torch_threads, device=device, verbose=verbose)
-                   for k in range(int(ensemble))]
-        spaces_env = make_env(demos.env_id, demos.config, demos.frames) if env is None else env
-        try:
-            return merge_ensemble(members, spaces_env, hyperparams=hyperparams, seed=seed, device=device)
-        finally:
-            if env is None:
-                spaces_env.close()
     if loss not in BC_LOSSES:
         raise ValueError(f"unknown loss {loss!r}: choose one of {', '.join(BC_LOSSES)}")
     if not isinstance(epochs, int | np.integer) or epochs < 1:
@@ -579,56 +558,6 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
     model.bjadwa_frames = int(demos.frames)
     if grid is not None:
         model.bjadwa_action_grid = (len(grid.speeds), len(grid.steers))
-    return model
-
-
-def merge_ensemble(members: list, env, hyperparams: dict[str, Any] | None = None, seed: int = 0,
-                   device: str = "cpu"):
-    """One SB3 PPO model that *is* the ensemble of ``members`` (PPO models with the same MLP actor
-    on the same spaces): its actor MLP has the members' layers side by side — the first layer's
-    weights stacked, every later layer block-diagonal, so each block computes one member's features
-    (the activations act elementwise) — and its action head averages the members' heads, so the
-    Gaussian mean is exactly the members' mean action (before SB3's clipping to the action box).
-    Averaging clones trained from different seeds cancels part of their idiosyncratic errors
-    (bagging, Breiman 1996). ``env`` gives the spaces; ``hyperparams`` are the members' SB3
-    overrides (their ``net_arch`` is replaced by the merged one). The log-std is the members'
-    mean; the critic is the first member's. The result saves, loads (``load_policy``) and
-    fine-tunes like any SB3 model; ``model.bc_history`` is the first member's, with
-    ``"ensemble"``: every member's history."""
-    import copy
-
-    import torch
-
-    if len(members) < 1:
-        raise ValueError("merge_ensemble needs at least one member")
-    first = members[0]
-    nets = [m.policy.mlp_extractor.policy_net for m in members]
-    linears = [[layer for layer in net if isinstance(layer, torch.nn.Linear)] for net in nets]
-    shapes = {tuple(tuple(layer.weight.shape) for layer in ls) for ls in linears}
-    if len(shapes) != 1 or any(m.observation_space != first.observation_space
-                               or m.action_space != first.action_space for m in members):
-        raise ValueError("merge_ensemble: the members must share their spaces and actor architecture")
-    k = len(members)
-    widths = [layer.out_features for layer in linears[0]]
-    vf = [layer.out_features for layer in first.policy.mlp_extractor.value_net
-          if isinstance(layer, torch.nn.Linear)]
-    params = copy.deepcopy(hyperparams or {})
-    params.setdefault("policy_kwargs", {})["net_arch"] = {"pi": [k * w for w in widths], "vf": vf}
-    model = build_model("ppo", env, seed=seed, hyperparams=params, device=device)
-    merged = [layer for layer in model.policy.mlp_extractor.policy_net if isinstance(layer, torch.nn.Linear)]
-    with torch.no_grad():
-        for i, layer in enumerate(merged):
-            weights = [ls[i].weight for ls in linears]
-            layer.weight.copy_(torch.cat(weights, 0) if i == 0 else torch.block_diag(*weights))
-            layer.bias.copy_(torch.cat([ls[i].bias for ls in linears]))
-        heads = [m.policy.action_net for m in members]
-        model.policy.action_net.weight.copy_(torch.cat([h.weight for h in heads], 1) / k)
-        model.policy.action_net.bias.copy_(torch.stack([h.bias for h in heads]).mean(0))
-        model.policy.log_std.copy_(torch.stack([m.policy.log_std for m in members]).mean(0))
-        model.policy.mlp_extractor.value_net.load_state_dict(first.policy.mlp_extractor.value_net.state_dict())
-        model.policy.value_net.load_state_dict(first.policy.value_net.state_dict())
-    model.bc_history = {**first.bc_history, "ensemble": [m.bc_history for m in members]}
-    model.bjadwa_frames = int(getattr(first, "bjadwa_frames", 1))
     return model
 
 
