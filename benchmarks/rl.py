@@ -60,6 +60,11 @@ BC_RECIPES = {
     "Oncoming": {"obs": "flat", "frames": 1, "first": 100, "rounds": [25] * 4, "dart": 0.0},
     "Crossing": {"obs": "dict", "frames": 1, "first": 100, "rounds": [25] * 4, "dart": 0.3},
 }
+#: optional recipe keys passed on to :func:`agents.imitation.dagger` as they are: ``failure_drop``
+#: (weight 0 on the last steps before each clone crash in the DAgger rounds), ``clone_seed`` (the
+#: cloning seed, apart from the episodes' DEMO_SEED) and ``action_grid`` ((speeds, steers): a
+#: categorical clone, :func:`agents.imitation.behaviour_clone`)
+RECIPE_OPTIONS = ("failure_drop", "clone_seed", "action_grid")
 #: PPO fine-tuning settings: a smaller step size and clip range than from scratch, a
 #: frozen-actor warm-up for the critic, and the BC log-std (σ ≈ 0.2), so that the first updates
 #: refine the cloned behaviour instead of overwriting it.
@@ -128,7 +133,8 @@ def stage_bc(args) -> None:
         model, demos = dagger(env_id, n_labelled, rounds=rounds, seed=DEMO_SEED, config=config,
                               epochs=args.bc_epochs, hyperparams=BC_HYPERPARAMS, keep=args.keep,
                               select_episodes=args.select_episodes, select_seed=SELECT_SEED, frames=frames,
-                              action_noise=recipe["dart"], verbose=1)
+                              action_noise=recipe["dart"], verbose=1,
+                              **{k: recipe[k] for k in RECIPE_OPTIONS if k in recipe})
         bc_s = time.perf_counter() - t0
         demos.save(work / "demos.npz")
         model.save(work / "bc_model.zip")
@@ -143,6 +149,7 @@ def stage_bc(args) -> None:
         ratio = bc["success_rate"] / expert["success_rate"] if expert["success_rate"] > 0 else float("nan")
         results = record(args.out, "bc", name, {
             "env_id": env_id, "config": config, "frames": frames, "dart_noise": recipe["dart"],
+            "recipe_options": {k: recipe[k] for k in RECIPE_OPTIONS if k in recipe},
             "demo_episodes": demos.n_episodes,
             "demo_steps": demos.n_steps, "dagger_rounds": hist.get("rounds"), "dagger_keep": args.keep,
             "dagger_selected_iterate": hist.get("selected"), "dagger_selection": hist.get("selection"),
