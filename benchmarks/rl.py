@@ -58,7 +58,8 @@ SELECT_SEED = 1000
 #: of the expert's labels in its own episodes
 BC_RECIPES = {
     "Oncoming": {"obs": "flat", "frames": 1, "first": 100, "rounds": [25] * 4, "dart": 0.0},
-    "Crossing": {"obs": "dict", "frames": 1, "first": 100, "rounds": [25] * 4, "dart": 0.3},
+    "Crossing": {"obs": "dict", "frames": 1, "first": 100, "rounds": [25] * 4, "dart": 0.3,
+                 "failure_drop": 10},
 }
 #: optional recipe keys passed on to :func:`agents.imitation.dagger` as they are: ``failure_drop``
 #: (weight 0 on the last steps before each clone crash in the DAgger rounds), ``clone_seed`` (the
