@@ -176,8 +176,9 @@ class VehicleConfig(_Validated):
 class ObservationConfig(_Validated):
     """What the agent sees (see ``bjadwa_env.observation``)."""
 
-    type: str = _f("flat", "'flat' (one float32 Box) or 'dict' (adds the K nearest movers)",
-                   choices=("flat", "dict"))
+    type: str = _f("flat", "'flat' (one float32 Box), 'dict' (adds the K nearest movers) or 'conflict' "
+                   "('dict' plus their time to conflict with the ego's heading line)",
+                   choices=("flat", "dict", "conflict"))
     lidar_beams: int = _f(32, "number N of lidar rays, evenly spaced over 360 deg from the heading", lo=0,
                           hi=1024)
     lidar_range: float = _f(5.0, "lidar range (m); ranges are divided by it", lo=0.0, lo_open=True)
@@ -188,6 +189,8 @@ class ObservationConfig(_Validated):
     max_tracking_error: float = _f(2.0, "lateral error (m) that maps to +-1", lo=0.0, lo_open=True)
     movers: int = _f(5, "K nearest movers in the 'dict' observation", lo=0, hi=64)
     mover_range: float = _f(10.0, "relative positions (m) that map to +-1 ('dict')", lo=0.0, lo_open=True)
+    conflict_horizon: float = _f(10.0, "prediction horizon (s) of the 'conflict' observation's times, which "
+                                 "map to [0, 1]", lo=0.0, lo_open=True)
 
 
 @dataclass(frozen=True)
