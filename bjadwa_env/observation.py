@@ -25,6 +25,28 @@ stable-baselines3's ``MultiInputPolicy`` takes it without a warning): ``(x, y) /
 (ego frame, clipped),
 ``(vx, vy) / (2·max_speed)`` relative to the ego (ego frame, clipped), and 1.0 for a present row
 (rows beyond the active count are all zeros).
+
+``"conflict"`` — the ``"dict"`` observation plus ``"conflicts": Box(-1, 1, (7·K_m,))``: for the
+same K_m movers in the same order, each predicted at constant velocity (its own, not relative)
+against the ego's heading line (the ego-frame x axis; the corridor ``|y| ≤`` ego half width +
+the mover's circumscribing radius), with T = ``conflict_horizon``:
+
+=====  ========================================================================  ========
+col    feature                                                                   range
+=====  ========================================================================  ========
+0      time until the mover enters the corridor / T (0: inside now)               [0, 1]
+1      time until it leaves the corridor / T                                      [0, 1]
+2      ego-frame x where it crosses the line (mid-crossing) / mover_range         [-1, 1]
+3      1.0 if it enters the corridor within T, else 0                             {0, 1}
+4      closing speed −(p·v_rel)/|p| / (2·max_speed)                               [-1, 1]
+5      time of closest approach (relative motion) / T                             [0, 1]
+6      distance at closest approach / mover_range                                 [0, 1]
+=====  ========================================================================  ========
+
+Times beyond T (or never) saturate at 1; a mover that has already crossed the line has columns
+0, 1 at 1 and 2, 3 at 0. These are the quantities the expert's gap acceptance decides on
+(``planners.fusion``: will a mover occupy the stretch ahead while the car would be there?), made
+explicit for a learned policy (a time-to-conflict observation, highway-env's TTC in spirit).
 """
 
 from __future__ import annotations
@@ -92,7 +114,29 @@ class DictObservation(FlatObservation):
         return {"state": self.vector(env), "movers": movers.reshape(-1)}
 
 
-OBSERVATION_TYPES = {"flat": FlatObservation, "dict": DictObservation}
+class ConflictObservation(DictObservation):
+    """``{"state", "movers", "conflicts": (7·K_m,) Box}``: the ``"dict"`` observation plus each
+    mover's time to conflict with the ego's heading line (see the module docstring)."""
+
+    def __init__(self, cfg: ObservationConfig, vehicle: VehicleConfig, diagonal: float):
+        super().__init__(cfg, vehicle, diagonal)
+        self.conflict_params = np.array([0.5 * vehicle.width, cfg.conflict_horizon, cfg.mover_range,
+                                         self.mover_scales[1]])
+        self.dict_space = spaces.Dict({
+            **self.dict_space.spaces,
+            "conflicts": spaces.Box(-1.0, 1.0, (7 * self.km,), dtype=np.float32),
+        })
+
+    def observe(self, env: Any) -> Any:
+        obs = super().observe(env)
+        conflicts = np.zeros((self.km, 7), dtype=np.float32)
+        t = env.traffic
+        _mover_conflicts(conflicts, env._state, t.pos, t.vel, t.active, t.radii(), self.conflict_params)
+        obs["conflicts"] = conflicts.reshape(-1)
+        return obs
+
+
+OBSERVATION_TYPES = {"flat": FlatObservation, "dict": DictObservation, "conflict": ConflictObservation}
 
 
 def observation_type(cfg: ObservationConfig, vehicle: VehicleConfig, diagonal: float) -> FlatObservation:
@@ -155,3 +199,60 @@ def _nearest_movers(out, state, pos, vel, active, scales):
         out[r, 2] = _clip1((vx * c + vy * sn) / scales[1])
         out[r, 3] = _clip1((-vx * sn + vy * c) / scales[1])
         out[r, 4] = 1.0
+
+
+@njit(cache=True)
+def _mover_conflicts(out, state, pos, vel, active, radius, params):
+    """Per mover (nearest first, as :func:`_nearest_movers`): time to conflict with the ego's
+    heading line under constant velocity (columns in the module docstring)."""
+    x, y, phi = state[0], state[1], state[2]
+    c = np.cos(phi)
+    sn = np.sin(phi)
+    half_w, horizon, rng, v_scale = params[0], params[1], params[2], params[3]
+    m = pos.shape[0]
+    d2 = np.full(m, np.inf)
+    for j in range(m):
+        if active[j]:
+            d2[j] = (pos[j, 0] - x) ** 2 + (pos[j, 1] - y) ** 2
+    order = np.argsort(d2, kind="mergesort")
+    for r in range(min(out.shape[0], m)):
+        j = order[r]
+        if not active[j]:
+            break
+        rx = pos[j, 0] - x
+        ry = pos[j, 1] - y
+        px = rx * c + ry * sn               # ego frame: forward, left
+        py = -rx * sn + ry * c
+        ux = vel[j, 0] * c + vel[j, 1] * sn  # the mover's own velocity in the ego frame
+        uy = -vel[j, 0] * sn + vel[j, 1] * c
+        w = half_w + radius[j]
+        # entry and exit times of the corridor |y| <= w around the ego's heading line
+        if abs(uy) < 1e-9:
+            t_in, t_out = (0.0, np.inf) if abs(py) <= w else (np.inf, np.inf)
+        elif uy > 0.0:
+            t_in, t_out = (-w - py) / uy, (w - py) / uy
+        else:
+            t_in, t_out = (py - w) / -uy, (py + w) / -uy
+        t_in = max(t_in, 0.0)
+        crossing = t_out >= 0.0 and t_in < horizon
+        if t_out < 0.0:
+            t_in, t_out = np.inf, np.inf    # already crossed
+        out[r, 0] = min(t_in / horizon, 1.0)
+        out[r, 1] = min(t_out / horizon, 1.0)
+        if crossing:
+            t_mid = 0.5 * (t_in + min(t_out, horizon))
+            out[r, 2] = _clip1((px + ux * t_mid) / rng)
+            out[r, 3] = 1.0
+        # relative motion: closing speed, time and distance of the closest approach
+        vx = ux - state[3]
+        vy = uy
+        dist = np.sqrt(px * px + py * py)
+        if dist > 1e-9:
+            out[r, 4] = _clip1(-(px * vx + py * vy) / dist / v_scale)
+        vv = vx * vx + vy * vy
+        t_cpa = max(0.0, -(px * vx + py * vy) / vv) if vv > 1e-12 else 0.0
+        t_cpa = min(t_cpa, horizon)
+        qx = px + vx * t_cpa
+        qy = py + vy * t_cpa
+        out[r, 5] = t_cpa / horizon
+        out[r, 6] = min(np.sqrt(qx * qx + qy * qy) / rng, 1.0)
