@@ -585,7 +585,8 @@ def dagger(env_id: str, n_episodes: int, rounds: int | list[int] = 2, seed: int 
            config: dict[str, Any] | None = None, expert=None, algo: str = "ppo", epochs: int = 50,
            initial_fraction: float = 0.5, keep: str = "last", select_episodes: int = 0,
            select_seed: int = 1000, action_noise: float = 0.0, frames: int = 1,
-           failure_weight: float = 0.0, failure_horizon: int = 30, verbose: int = 0, **bc_kwargs: Any):
+           failure_weight: float = 0.0, failure_horizon: int = 30, initial: Demonstrations | None = None,
+           verbose: int = 0, **bc_kwargs: Any):
     """Behaviour cloning with DAgger (Ross et al. 2011): a budget of ``n_episodes`` expert-labelled
     episodes, the first ``initial_fraction`` of them driven by the expert (with DART noise
     ``action_noise``, if any), the rest split over ``rounds`` rounds driven by the current clone
@@ -594,6 +595,9 @@ def dagger(env_id: str, n_episodes: int, rounds: int | list[int] = 2, seed: int 
     ``frames > 1``: the clone sees that many stacked observations (:mod:`bjadwa_env.wrappers`).
     ``failure_weight > 0``: in the clone-driven episodes, the last ``failure_horizon`` steps before
     a collision weigh ``1 + failure_weight`` (:func:`failure_weights`).
+    ``initial``: the expert-driven episodes already recorded (by :func:`collect_demonstrations`
+    with the same ``env_id``, ``config``, ``seed``, ``action_noise`` and ``frames``, e.g. loaded
+    from a saved file), used instead of recording them again; it must hold the expert-driven count.
 
     ``keep="last"`` returns the clone trained on all the data. ``keep="best"`` returns the best
     iterate (later wins ties), since a clone's closed-loop success varies a lot between iterates:
@@ -634,8 +638,15 @@ def dagger(env_id: str, n_episodes: int, rounds: int | list[int] = 2, seed: int 
             raise ValueError(f"rounds {per_round} leave no expert-driven episodes of the {n_episodes}")
     per_round = [n for n in per_round if n > 0]
     select = keep == "best" and select_episodes > 0
-    parts = [collect_demonstrations(env_id, n_first, seed=seed, config=config, policy=expert,
-                                    action_noise=action_noise, frames=frames)]
+    if initial is not None:
+        if initial.n_episodes != n_first or initial.frames != frames or int(initial.seeds[0]) != seed:
+            raise ValueError(f"initial demonstrations: {initial.n_episodes} episodes from seed "
+                             f"{int(initial.seeds[0])} with {initial.frames} frames, but this DAgger run "
+                             f"needs {n_first} expert-driven episodes from seed {seed} with {frames} frames")
+        parts = [initial]
+    else:
+        parts = [collect_demonstrations(env_id, n_first, seed=seed, config=config, policy=expert,
+                                        action_noise=action_noise, frames=frames)]
     log = [{"round": 0, "episodes": n_first, "steps": parts[0].n_steps,
             "driver_success": parts[0].success_rate}]
     next_seed = seed + n_first
