@@ -357,14 +357,15 @@ def collect_demonstrations(env_id: str, n_episodes: int, seed: int = 0, config: 
     )
 
 
-def _bc_loss(model, algo: str, loss: str, obs, actions, weights=None):
+def _bc_loss(model, algo: str, loss: str, obs, actions, weights=None, bounds=None):
     """Imitation loss of the SB3 policy on (obs, expert actions): the mean over the batch, or the
-    ``weights``-weighted mean."""
+    ``weights``-weighted mean. ``bounds``: the action space's ``(low, high)`` tensors, for the
+    one-sided fit of labels at a bound (:func:`_bound_error`)."""
     policy = model.policy
     if algo == "ppo":
         dist = policy.get_distribution(obs)
         per_sample = (-dist.log_prob(actions) if loss == "nll"
-                      else _point_loss(loss, dist.distribution.mean, actions))
+                      else _point_loss(loss, dist.distribution.mean, actions, bounds))
     else:
         actor = policy.actor
         if loss == "nll":
@@ -376,12 +377,25 @@ def _bc_loss(model, algo: str, loss: str, obs, actions, weights=None):
     return per_sample.mean() if weights is None else (per_sample * weights).sum() / weights.sum()
 
 
-def _point_loss(loss: str, predicted, actions):
+def _point_loss(loss: str, predicted, actions, bounds=None):
     """Per-sample deterministic-action loss: "mse" fits the conditional mean of the expert's
     actions, "l1" their conditional median (which, where the expert's choice is bimodal, stays
     with the more frequent mode instead of averaging the two)."""
-    err = predicted - actions
+    err = predicted - actions if bounds is None else _bound_error(predicted, actions, *bounds)
     return (err.abs() if loss == "l1" else err ** 2).mean(dim=-1)
+
+
+def _bound_error(predicted, actions, low, high):
+    """``predicted − actions``, except that a label at the action space's bound is fitted one-sided:
+    a prediction beyond that bound has no error, since the env clips it to the same command (the
+    expert's full stop is ``a_v = −1``; a clone fitted to it two-sided regresses to just inside,
+    a slow creep into the traffic, instead of standing)."""
+    import torch
+
+    err = predicted - actions
+    at_low, at_high = actions <= low + 1e-6, actions >= high - 1e-6
+    err = torch.where(at_low, err.clamp(min=0.0), err)
+    return torch.where(at_high, err.clamp(max=0.0), err)
 
 
 def _value_loss(model, obs, targets):
@@ -395,7 +409,8 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
                     held_out: float = 0.1, loss: str = "mse", log_std_init: float = -1.6,
                     value_pretrain: bool = True, keyframe_weight: float = 0.0,
                     hyperparams: dict[str, Any] | None = None,
-                    torch_threads: int | None = 1, device: str = "cpu", verbose: int = 0):
+                    torch_threads: int | None = 1, device: str = "cpu", verbose: int = 0,
+                    bound_labels: bool = False):
     """Train an SB3 ``algo`` policy network to imitate ``demos``; return the SB3 model.
 
     Args:
@@ -416,6 +431,10 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
             weighting, Wen et al. 2021, against the "copycat" inertia of plain cloning); 0 = none.
         hyperparams: SB3 constructor overrides (e.g. ``policy_kwargs``), as in :func:`agents.train`.
         torch_threads: ``torch.set_num_threads`` (None: torch's default).
+        bound_labels: PPO with ``loss="mse"``/``"l1"``: a label at the action space's bound (the
+            expert's full stop, full throttle, full lock) is fitted one-sided, so the mean may go
+            beyond it (the env clips it to the same command) instead of regressing to just inside
+            it (:func:`_bound_error`); False: the plain two-sided fit.
 
     The model has ``model.bc_history``: per-epoch ``train_loss``, ``val_loss`` (NaN without a
     held-out set), ``val_action_mse`` (deterministic actions against the expert's),
@@ -464,6 +483,10 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
 
     if not (np.isfinite(keyframe_weight) and keyframe_weight >= 0):
         raise ValueError(f"keyframe_weight must be >= 0, got {keyframe_weight!r}")
+    if bound_labels and (algo != "ppo" or loss == "nll"):
+        raise ValueError(f"bound_labels needs algo='ppo' with loss 'mse' or 'l1', got {algo!r}, {loss!r}")
+    bounds = (tuple(torch.as_tensor(b, dtype=torch.float32, device=dev)
+                    for b in (model.action_space.low, model.action_space.high)) if bound_labels else None)
     obs_t, act_t, w_t = tensors(train_demos)
     val = tensors(val_demos) if val_demos is not None and val_demos.n_steps else None
     if algo == "ppo":
@@ -479,7 +502,7 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
     def evaluate_split(obs, act, weights) -> tuple[float, float]:
         """(validation loss, MSE of the deterministic env actions against the expert's)."""
         with torch.no_grad():
-            l_val = float(_bc_loss(model, algo, loss, obs, act, weights))
+            l_val = float(_bc_loss(model, algo, loss, obs, act, weights, bounds))
         pred, _ = model.predict(val_demos.observations, deterministic=True)
         return l_val, float(np.mean((pred - val_demos.actions) ** 2))
 
@@ -490,7 +513,7 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
         for i in range(0, len(perm), batch_size):
             idx = perm[i:i + batch_size]
             batch_loss = _bc_loss(model, algo, loss, obs_take(obs_t, idx), act_t[idx],
-                                  None if w_t is None else w_t[idx])
+                                  None if w_t is None else w_t[idx], bounds)
             optimiser.zero_grad()
             batch_loss.backward()
             optimiser.step()

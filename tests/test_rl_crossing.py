@@ -77,3 +77,74 @@ def test_conflict_observation_config_is_validated():
         gym.make("bjadwa/Crossing-v0", config={"observation": {"type": "ttc"}})
     # the default observation is still the flat Box
     assert isinstance(gym.make("bjadwa/Crossing-v0").observation_space, gym.spaces.Box)
+
+
+class SaturatingController:
+    """A scripted Pendulum 'expert' that often commands the torque bound (±2), like the
+    Crossing expert's full stop and full throttle."""
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        cos_t, sin_t, omega = obs
+        torque = np.clip(-6.0 * np.arctan2(sin_t, cos_t) - 1.0 * omega, -2.0, 2.0)
+        return np.array([torque], dtype=np.float32), state
+
+
+@pytest.fixture(scope="module")
+def saturated_demos():
+    from agents.imitation import collect_demonstrations
+
+    return collect_demonstrations("Pendulum-v1", n_episodes=6, seed=5, policy=SaturatingController())
+
+
+def test_bound_error_is_one_sided_at_the_bounds_only():
+    import torch
+
+    from agents.imitation import _bound_error
+
+    low, high = torch.tensor([-1.0, -1.0]), torch.tensor([1.0, 1.0])
+    labels = torch.tensor([[-1.0, 1.0], [-1.0, 1.0], [0.2, -0.5]])
+    predicted = torch.tensor([[-1.4, 1.3], [-0.8, 0.7], [-0.3, -1.5]])
+    err = _bound_error(predicted, labels, low, high)
+    # beyond the label's bound: no error; inside it: the plain error; interior labels: two-sided
+    np.testing.assert_allclose(err.numpy(), [[0.0, 0.0], [0.2, -0.3], [-0.5, -1.0]], atol=1e-6)
+
+
+def test_bound_labels_fit_saturated_labels_to_the_bound(saturated_demos):
+    from agents.imitation import behaviour_clone
+
+    arch = {"policy_kwargs": {"net_arch": {"pi": [64, 64], "vf": [16]}}}
+    at_bound = np.abs(saturated_demos.actions[:, 0]) >= 2.0 - 1e-6
+    assert 0.3 < at_bound.mean() < 0.95                   # the controller does saturate, not always
+    exact = {}
+    for bound_labels in (False, True):
+        model = behaviour_clone(saturated_demos, epochs=80, seed=0, hyperparams=arch, held_out=0.0,
+                                value_pretrain=False, bound_labels=bound_labels)
+        pred, _ = model.predict(saturated_demos.observations, deterministic=True)   # clipped to the box
+        shortfall = 2.0 - np.abs(pred[at_bound, 0])       # how much weaker than the expert's command
+        exact[bound_labels] = (float(np.mean(shortfall <= 1e-6)), float(np.mean(shortfall)))
+    # a two-sided fit leaves about half of the saturated states just inside the bound (a weaker
+    # command than the expert's: seed 0 gives 56 %); the one-sided fit reproduces the expert's
+    # saturated command in most of them (seed 0: 92 %, with a third of the mean shortfall)
+    assert exact[True][0] > 0.8 and exact[True][0] > exact[False][0] + 0.2, exact
+    assert exact[True][1] < 0.6 * exact[False][1], exact
+
+
+def test_bound_labels_need_ppo_with_a_point_loss(saturated_demos):
+    from agents.imitation import behaviour_clone
+
+    with pytest.raises(ValueError, match="bound_labels"):
+        behaviour_clone(saturated_demos, epochs=1, loss="nll", bound_labels=True)
+
+
+def test_dagger_reuses_initial_demonstrations_and_checks_them(saturated_demos):
+    from agents.imitation import dagger
+
+    arch = {"policy_kwargs": {"net_arch": {"pi": [16], "vf": [16]}}}
+    first = saturated_demos.subset(np.arange(3))           # seeds 5, 6, 7
+    model, demos = dagger("Pendulum-v1", n_episodes=4, rounds=[1], seed=5, expert=SaturatingController(),
+                          epochs=1, hyperparams=arch, initial=first)
+    np.testing.assert_array_equal(demos.seeds, [5, 6, 7, 8])
+    np.testing.assert_array_equal(demos.actions[:first.n_steps], first.actions)  # not recorded again
+    with pytest.raises(ValueError, match="initial demonstrations"):
+        dagger("Pendulum-v1", n_episodes=5, rounds=[1], seed=5, expert=SaturatingController(), epochs=1,
+               hyperparams=arch, initial=first)          # 4 expert-driven episodes needed, 3 given
