@@ -410,7 +410,7 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
                     value_pretrain: bool = True, keyframe_weight: float = 0.0,
                     hyperparams: dict[str, Any] | None = None,
                     torch_threads: int | None = 1, device: str = "cpu", verbose: int = 0,
-                    bound_labels: bool = False):
+                    bound_labels: bool = False, patience: int | None = None):
     """Train an SB3 ``algo`` policy network to imitate ``demos``; return the SB3 model.
 
     Args:
@@ -435,6 +435,8 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
             expert's full stop, full throttle, full lock) is fitted one-sided, so the mean may go
             beyond it (the env clips it to the same command) instead of regressing to just inside
             it (:func:`_bound_error`); False: the plain two-sided fit.
+        patience: stop once the validation loss has not improved for this many epochs (early
+            stopping; the best epoch's weights are kept either way); None: run all ``epochs``.
 
     The model has ``model.bc_history``: per-epoch ``train_loss``, ``val_loss`` (NaN without a
     held-out set), ``val_action_mse`` (deterministic actions against the expert's),
@@ -483,6 +485,8 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
 
     if not (np.isfinite(keyframe_weight) and keyframe_weight >= 0):
         raise ValueError(f"keyframe_weight must be >= 0, got {keyframe_weight!r}")
+    if patience is not None and (not isinstance(patience, int | np.integer) or patience < 1):
+        raise ValueError(f"patience must be a positive integer or None, got {patience!r}")
     if bound_labels and (algo != "ppo" or loss == "nll"):
         raise ValueError(f"bound_labels needs algo='ppo' with loss 'mse' or 'l1', got {algo!r}, {loss!r}")
     bounds = (tuple(torch.as_tensor(b, dtype=torch.float32, device=dev)
@@ -532,6 +536,8 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
             best_state = {k: v.detach().clone() for k, v in policy.state_dict().items()}
         if verbose:
             print(f"BC epoch {epoch + 1}/{epochs}: train {history['train_loss'][-1]:.5f} val {l_val:.5f}")
+        if patience is not None and val is not None and epoch - history["best_epoch"] >= patience:
+            break
     policy.load_state_dict(best_state)
     if algo == "ppo" and loss != "nll":
         with torch.no_grad():

@@ -46,7 +46,8 @@ DEMO_SEED = 0
 PPO_SEED = 20_000
 
 #: env configs by observation type (the same for every stage and policy)
-OBSERVATIONS = {"flat": None, "dict": {"observation": {"type": "dict"}}}
+OBSERVATIONS = {"flat": None, "dict": {"observation": {"type": "dict"}},
+                "conflict": {"observation": {"type": "conflict"}}}
 #: the cloned network (larger than PPO's default: closed-loop success grew with it)
 BC_HYPERPARAMS = {"policy_kwargs": {"net_arch": {"pi": [256, 256], "vf": [256, 256]}}}
 #: DAgger's best iterate is chosen on clone-only episodes with these seeds (no expert labels, so
@@ -55,7 +56,8 @@ SELECT_SEED = 1000
 #: per-scenario cloning recipe (``--obs``/``--frames``/``--first``/``--rounds`` override it): the
 #: observation, stacked frames, expert-driven episodes, DAgger rounds (clone-driven episodes per
 #: round) — 200 expert-labelled episodes in all — and the DART noise (action std) executed on top
-#: of the expert's labels in its own episodes
+#: of the expert's labels in its own episodes; optional ``"bc"``: extra keyword arguments of
+#: :func:`agents.imitation.behaviour_clone` for every iterate (e.g. ``bound_labels``)
 BC_RECIPES = {
     "Oncoming": {"obs": "flat", "frames": 1, "first": 100, "rounds": [25] * 4, "dart": 0.0},
     "Crossing": {"obs": "dict", "frames": 1, "first": 100, "rounds": [25] * 4, "dart": 0.3},
@@ -128,7 +130,7 @@ def stage_bc(args) -> None:
         model, demos = dagger(env_id, n_labelled, rounds=rounds, seed=DEMO_SEED, config=config,
                               epochs=args.bc_epochs, hyperparams=BC_HYPERPARAMS, keep=args.keep,
                               select_episodes=args.select_episodes, select_seed=SELECT_SEED, frames=frames,
-                              action_noise=recipe["dart"], verbose=1)
+                              action_noise=recipe["dart"], verbose=1, **recipe.get("bc", {}))
         bc_s = time.perf_counter() - t0
         demos.save(work / "demos.npz")
         model.save(work / "bc_model.zip")
@@ -143,6 +145,7 @@ def stage_bc(args) -> None:
         ratio = bc["success_rate"] / expert["success_rate"] if expert["success_rate"] > 0 else float("nan")
         results = record(args.out, "bc", name, {
             "env_id": env_id, "config": config, "frames": frames, "dart_noise": recipe["dart"],
+            "bc_options": recipe.get("bc", {}),
             "demo_episodes": demos.n_episodes,
             "demo_steps": demos.n_steps, "dagger_rounds": hist.get("rounds"), "dagger_keep": args.keep,
             "dagger_selected_iterate": hist.get("selected"), "dagger_selection": hist.get("selection"),

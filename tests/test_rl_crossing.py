@@ -148,3 +148,20 @@ def test_dagger_reuses_initial_demonstrations_and_checks_them(saturated_demos):
     with pytest.raises(ValueError, match="initial demonstrations"):
         dagger("Pendulum-v1", n_episodes=5, rounds=[1], seed=5, expert=SaturatingController(), epochs=1,
                hyperparams=arch, initial=first)          # 4 expert-driven episodes needed, 3 given
+
+
+def test_patience_stops_early_and_keeps_the_best_epoch(saturated_demos):
+    from agents.imitation import behaviour_clone
+
+    arch = {"policy_kwargs": {"net_arch": {"pi": [16], "vf": [16]}}}
+    full = behaviour_clone(saturated_demos, epochs=40, seed=0, hyperparams=arch, held_out=0.34,
+                           learning_rate=3e-2, value_pretrain=False)
+    early = behaviour_clone(saturated_demos, epochs=40, seed=0, hyperparams=arch, held_out=0.34,
+                            learning_rate=3e-2, value_pretrain=False, patience=3)
+    h, e = full.bc_history, early.bc_history
+    n = len(e["val_loss"])
+    assert n == e["best_epoch"] + 4 < 40                  # stopped 3 epochs after its best one
+    assert e["val_loss"][:n] == h["val_loss"][:n]         # the same run up to there
+    assert e["best_epoch"] == int(np.argmin(e["val_loss"]))
+    with pytest.raises(ValueError, match="patience"):
+        behaviour_clone(saturated_demos, epochs=2, patience=0)
