@@ -174,22 +174,23 @@ def _flat(out, state, goal, path, cum, s, lat, tan, k, lidar, scales):
 
 
 @njit(cache=True)
+def _nearest_active(x, y, pos, active, k):
+    """Indices of the (at most) ``k`` active movers nearest to ``(x, y)``, nearest first (stable)."""
+    d2 = np.full(pos.shape[0], np.inf)
+    for j in range(pos.shape[0]):
+        if active[j]:
+            d2[j] = (pos[j, 0] - x) ** 2 + (pos[j, 1] - y) ** 2
+    return np.argsort(d2, kind="mergesort")[:min(k, int(active.sum()))]
+
+
+@njit(cache=True)
 def _nearest_movers(out, state, pos, vel, active, scales):
     x, y, phi = state[0], state[1], state[2]
     c = np.cos(phi)
     sn = np.sin(phi)
     evx = state[3] * c
     evy = state[3] * sn
-    m = pos.shape[0]
-    d2 = np.full(m, np.inf)
-    for j in range(m):
-        if active[j]:
-            d2[j] = (pos[j, 0] - x) ** 2 + (pos[j, 1] - y) ** 2
-    order = np.argsort(d2, kind="mergesort")
-    for r in range(min(out.shape[0], m)):
-        j = order[r]
-        if not active[j]:
-            break
+    for r, j in enumerate(_nearest_active(x, y, pos, active, out.shape[0])):
         rx = pos[j, 0] - x
         ry = pos[j, 1] - y
         vx = vel[j, 0] - evx
@@ -209,16 +210,7 @@ def _mover_conflicts(out, state, pos, vel, active, radius, params):
     c = np.cos(phi)
     sn = np.sin(phi)
     half_w, horizon, rng, v_scale = params[0], params[1], params[2], params[3]
-    m = pos.shape[0]
-    d2 = np.full(m, np.inf)
-    for j in range(m):
-        if active[j]:
-            d2[j] = (pos[j, 0] - x) ** 2 + (pos[j, 1] - y) ** 2
-    order = np.argsort(d2, kind="mergesort")
-    for r in range(min(out.shape[0], m)):
-        j = order[r]
-        if not active[j]:
-            break
+    for r, j in enumerate(_nearest_active(x, y, pos, active, out.shape[0])):
         rx = pos[j, 0] - x
         ry = pos[j, 1] - y
         px = rx * c + ry * sn               # ego frame: forward, left
