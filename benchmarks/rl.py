@@ -60,7 +60,11 @@ SELECT_SEED = 1000
 #: :func:`agents.imitation.behaviour_clone` for every iterate (e.g. ``bound_labels``)
 BC_RECIPES = {
     "Oncoming": {"obs": "flat", "frames": 1, "first": 100, "rounds": [25] * 4, "dart": 0.0},
-    "Crossing": {"obs": "dict", "frames": 1, "first": 100, "rounds": [25] * 4, "dart": 0.3},
+    # "conflict": the dict observation plus each mover's time to conflict with the ego's heading
+    # line (the dict clone drove into crossing cars it had in view: a gap-acceptance error).
+    # Development seeds 10000+i (200 episodes; selection on 100), training seeds 0 / 1 / 2:
+    # dict 82.5 / 88.0 / 83.0 %, conflict 88.0 / 89.5 / 85.0 %
+    "Crossing": {"obs": "conflict", "frames": 1, "first": 100, "rounds": [25] * 4, "dart": 0.3},
 }
 #: PPO fine-tuning settings: a smaller step size and clip range than from scratch, a
 #: frozen-actor warm-up for the critic, and the BC log-std (σ ≈ 0.2), so that the first updates
