@@ -362,14 +362,15 @@ def collect_demonstrations(env_id: str, n_episodes: int, seed: int = 0, config: 
     )
 
 
-def _bc_loss(model, algo: str, loss: str, obs, actions, weights=None):
+def _bc_loss(model, algo: str, loss: str, obs, actions, weights=None, bounds=None):
     """Imitation loss of the SB3 policy on (obs, expert actions): the mean over the batch, or the
-    ``weights``-weighted mean."""
+    ``weights``-weighted mean. ``bounds``: the action space's ``(low, high)`` tensors, for the
+    one-sided fit of labels at a bound (:func:`_bound_error`)."""
     policy = model.policy
     if algo == "ppo":
         dist = policy.get_distribution(obs)
         per_sample = (-dist.log_prob(actions) if loss in ("nll", "ce")
-                      else _point_loss(loss, dist.distribution.mean, actions))
+                      else _point_loss(loss, dist.distribution.mean, actions, bounds))
     else:
         actor = policy.actor
         if loss == "nll":
@@ -381,12 +382,25 @@ def _bc_loss(model, algo: str, loss: str, obs, actions, weights=None):
     return per_sample.mean() if weights is None else (per_sample * weights).sum() / weights.sum()
 
 
-def _point_loss(loss: str, predicted, actions):
+def _point_loss(loss: str, predicted, actions, bounds=None):
     """Per-sample deterministic-action loss: "mse" fits the conditional mean of the expert's
     actions, "l1" their conditional median (which, where the expert's choice is bimodal, stays
     with the more frequent mode instead of averaging the two)."""
-    err = predicted - actions
+    err = predicted - actions if bounds is None else _bound_error(predicted, actions, *bounds)
     return (err.abs() if loss == "l1" else err ** 2).mean(dim=-1)
+
+
+def _bound_error(predicted, actions, low, high):
+    """``predicted − actions``, except that a label at the action space's bound is fitted one-sided:
+    a prediction beyond that bound has no error, since the env clips it to the same command (the
+    expert's full stop is ``a_v = −1``; a clone fitted to it two-sided regresses to just inside,
+    a slow creep into the traffic, instead of standing)."""
+    import torch
+
+    err = predicted - actions
+    at_low, at_high = actions <= low + 1e-6, actions >= high - 1e-6
+    err = torch.where(at_low, err.clamp(min=0.0), err)
+    return torch.where(at_high, err.clamp(max=0.0), err)
 
 
 def _value_loss(model, obs, targets):
@@ -400,7 +414,8 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
                     held_out: float = 0.1, loss: str = "mse", log_std_init: float = -1.6,
                     value_pretrain: bool = True, keyframe_weight: float = 0.0,
                     hyperparams: dict[str, Any] | None = None, action_grid: tuple[int, int] | None = None,
-                    torch_threads: int | None = 1, device: str = "cpu", verbose: int = 0):
+                    torch_threads: int | None = 1, device: str = "cpu", verbose: int = 0,
+                    bound_labels: bool = False, patience: int | None = None):
     """Train an SB3 ``algo`` policy network to imitate ``demos``; return the SB3 model.
 
     Args:
@@ -430,6 +445,12 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
             drives it through :class:`agents.policies.GridCommandPolicy`, which ``load_policy``,
             ``evaluate``/``compare``, DAgger and :func:`clone_success` apply by themselves.
         torch_threads: ``torch.set_num_threads`` (None: torch's default).
+        bound_labels: PPO with ``loss="mse"``/``"l1"``: a label at the action space's bound (the
+            expert's full stop, full throttle, full lock) is fitted one-sided, so the mean may go
+            beyond it (the env clips it to the same command) instead of regressing to just inside
+            it (:func:`_bound_error`); False: the plain two-sided fit.
+        patience: stop once the validation loss has not improved for this many epochs (early
+            stopping; the best epoch's weights are kept either way); None: run all ``epochs``.
 
     The model has ``model.bc_history``: per-epoch ``train_loss``, ``val_loss`` (NaN without a
     held-out set), ``val_action_mse`` (deterministic actions against the expert's),
@@ -500,6 +521,12 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
 
     if not (np.isfinite(keyframe_weight) and keyframe_weight >= 0):
         raise ValueError(f"keyframe_weight must be >= 0, got {keyframe_weight!r}")
+    if patience is not None and (not isinstance(patience, int | np.integer) or patience < 1):
+        raise ValueError(f"patience must be a positive integer or None, got {patience!r}")
+    if bound_labels and (algo != "ppo" or loss == "nll"):
+        raise ValueError(f"bound_labels needs algo='ppo' with loss 'mse' or 'l1', got {algo!r}, {loss!r}")
+    bounds = (tuple(torch.as_tensor(b, dtype=torch.float32, device=dev)
+                    for b in (model.action_space.low, model.action_space.high)) if bound_labels else None)
     obs_t, act_t, w_t = tensors(train_demos)
     val = tensors(val_demos) if val_demos is not None and val_demos.n_steps else None
     if algo == "ppo":
@@ -515,7 +542,7 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
     def evaluate_split(obs, act, weights) -> tuple[float, float]:
         """(validation loss, MSE of the deterministic env actions against the expert's)."""
         with torch.no_grad():
-            l_val = float(_bc_loss(model, algo, loss, obs, act, weights))
+            l_val = float(_bc_loss(model, algo, loss, obs, act, weights, bounds))
         pred, _ = model.predict(val_demos.observations, deterministic=True)
         if grid is not None:
             pred = grid.continuous_actions(pred)
@@ -528,7 +555,7 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
         for i in range(0, len(perm), batch_size):
             idx = perm[i:i + batch_size]
             batch_loss = _bc_loss(model, algo, loss, obs_take(obs_t, idx), act_t[idx],
-                                  None if w_t is None else w_t[idx])
+                                  None if w_t is None else w_t[idx], bounds)
             optimiser.zero_grad()
             batch_loss.backward()
             optimiser.step()
@@ -547,6 +574,8 @@ def behaviour_clone(demos: Demonstrations | str | os.PathLike, algo: str = "ppo"
             best_state = {k: v.detach().clone() for k, v in policy.state_dict().items()}
         if verbose:
             print(f"BC epoch {epoch + 1}/{epochs}: train {history['train_loss'][-1]:.5f} val {l_val:.5f}")
+        if patience is not None and val is not None and epoch - history["best_epoch"] >= patience:
+            break
     policy.load_state_dict(best_state)
     if algo == "ppo" and loss not in ("nll", "ce"):
         with torch.no_grad():
@@ -629,7 +658,8 @@ def dagger(env_id: str, n_episodes: int, rounds: int | list[int] = 2, seed: int 
            initial_fraction: float = 0.5, keep: str = "last", select_episodes: int = 0,
            select_seed: int = 1000, action_noise: float = 0.0, frames: int = 1,
            failure_weight: float = 0.0, failure_horizon: int = 30, failure_drop: int = 0,
-           clone_seed: int | None = None, verbose: int = 0, **bc_kwargs: Any):
+           clone_seed: int | None = None, initial: Demonstrations | None = None,
+           verbose: int = 0, **bc_kwargs: Any):
     """Behaviour cloning with DAgger (Ross et al. 2011): a budget of ``n_episodes`` expert-labelled
     episodes, the first ``initial_fraction`` of them driven by the expert (with DART noise
     ``action_noise``, if any), the rest split over ``rounds`` rounds driven by the current clone
@@ -643,6 +673,9 @@ def dagger(env_id: str, n_episodes: int, rounds: int | list[int] = 2, seed: int 
     gives in its own episodes and would be taught as the thing to do there. ``clone_seed``: the
     seed of every cloning run (network initialisation, minibatches, held-out split; default
     ``seed``, which also seeds the episodes), to vary the training apart from the data.
+    ``initial``: the expert-driven episodes already recorded (by :func:`collect_demonstrations`
+    with the same ``env_id``, ``config``, ``seed``, ``action_noise`` and ``frames``, e.g. loaded
+    from a saved file), used instead of recording them again; it must hold the expert-driven count.
 
     ``keep="last"`` returns the clone trained on all the data. ``keep="best"`` returns the best
     iterate (later wins ties), since a clone's closed-loop success varies a lot between iterates:
@@ -685,8 +718,15 @@ def dagger(env_id: str, n_episodes: int, rounds: int | list[int] = 2, seed: int 
             raise ValueError(f"rounds {per_round} leave no expert-driven episodes of the {n_episodes}")
     per_round = [n for n in per_round if n > 0]
     select = keep == "best" and select_episodes > 0
-    parts = [collect_demonstrations(env_id, n_first, seed=seed, config=config, policy=expert,
-                                    action_noise=action_noise, frames=frames)]
+    if initial is not None:
+        if initial.n_episodes != n_first or initial.frames != frames or int(initial.seeds[0]) != seed:
+            raise ValueError(f"initial demonstrations: {initial.n_episodes} episodes from seed "
+                             f"{int(initial.seeds[0])} with {initial.frames} frames, but this DAgger run "
+                             f"needs {n_first} expert-driven episodes from seed {seed} with {frames} frames")
+        parts = [initial]
+    else:
+        parts = [collect_demonstrations(env_id, n_first, seed=seed, config=config, policy=expert,
+                                        action_noise=action_noise, frames=frames)]
     log = [{"round": 0, "episodes": n_first, "steps": parts[0].n_steps,
             "driver_success": parts[0].success_rate}]
     next_seed = seed + n_first
