@@ -659,7 +659,7 @@ def dagger(env_id: str, n_episodes: int, rounds: int | list[int] = 2, seed: int 
            select_seed: int = 1000, action_noise: float = 0.0, frames: int = 1,
            failure_weight: float = 0.0, failure_horizon: int = 30, failure_drop: int = 0,
            clone_seed: int | None = None, initial: Demonstrations | None = None,
-           verbose: int = 0, **bc_kwargs: Any):
+           clone_candidates: int = 1, verbose: int = 0, **bc_kwargs: Any):
     """Behaviour cloning with DAgger (Ross et al. 2011): a budget of ``n_episodes`` expert-labelled
     episodes, the first ``initial_fraction`` of them driven by the expert (with DART noise
     ``action_noise``, if any), the rest split over ``rounds`` rounds driven by the current clone
@@ -676,6 +676,10 @@ def dagger(env_id: str, n_episodes: int, rounds: int | list[int] = 2, seed: int 
     ``initial``: the expert-driven episodes already recorded (by :func:`collect_demonstrations`
     with the same ``env_id``, ``config``, ``seed``, ``action_noise`` and ``frames``, e.g. loaded
     from a saved file), used instead of recording them again; it must hold the expert-driven count.
+    ``clone_candidates = k > 1`` (needs ``keep="best"`` with ``select_episodes``): every iterate
+    trains ``k`` clones on the same data with cloning seeds ``clone_seed + j`` (j < k) and keeps the
+    one that drives best on the selection episodes — the cloning seed alone moves a clone's
+    closed-loop success by several points, and choosing among seeds costs compute, not labels.
 
     ``keep="last"`` returns the clone trained on all the data. ``keep="best"`` returns the best
     iterate (later wins ties), since a clone's closed-loop success varies a lot between iterates:
@@ -701,6 +705,12 @@ def dagger(env_id: str, n_episodes: int, rounds: int | list[int] = 2, seed: int 
                          f"{failure_horizon!r}")
     if select_episodes < 0:
         raise ValueError(f"select_episodes must be >= 0, got {select_episodes}")
+    if not isinstance(clone_candidates, int | np.integer) or clone_candidates < 1:
+        raise ValueError(f"clone_candidates must be an integer >= 1, got {clone_candidates!r}")
+    if clone_candidates > 1 and not (keep == "best" and select_episodes > 0):
+        raise ValueError("clone_candidates > 1 picks among clones on the selection episodes: it needs "
+                         f"keep='best' and select_episodes > 0, got keep={keep!r}, "
+                         f"select_episodes={select_episodes}")
     if not isinstance(failure_drop, int | np.integer) or failure_drop < 0:
         raise ValueError(f"failure_drop must be an integer >= 0, got {failure_drop!r}")
     if isinstance(rounds, int | np.integer):
@@ -735,11 +745,20 @@ def dagger(env_id: str, n_episodes: int, rounds: int | list[int] = 2, seed: int 
     for r in range(len(per_round) + 1):
         if r == len(per_round) and keep == "best" and not select and measured:
             break  # the final aggregate clone would go unmeasured
-        model = behaviour_clone(Demonstrations.concatenate(parts), algo=algo, epochs=epochs,
-                                seed=seed if clone_seed is None else clone_seed, **bc_kwargs)
+        data = Demonstrations.concatenate(parts)
+        base_seed = seed if clone_seed is None else clone_seed
+        candidates = []  # (selection success, -j, clone): the best, the lowest seed on ties
+        for j in range(int(clone_candidates)):
+            model = behaviour_clone(data, algo=algo, epochs=epochs, seed=base_seed + j, **bc_kwargs)
+            if select:
+                candidates.append((clone_success(model, env_id, select_episodes, select_seed, config,
+                                                 frames), -j, model))
         if select:
-            score = clone_success(model, env_id, select_episodes, select_seed, config, frames)
+            score, neg_j, model = max(candidates, key=lambda c: c[:2])
             log[r]["select_success"] = score
+            if clone_candidates > 1:
+                log[r]["candidate_success"] = [c[0] for c in candidates]
+                log[r]["clone_seed"] = base_seed - neg_j
             measured.append((score, r, model))
             if verbose:
                 print(f"DAgger iterate {r}: {score:.0%} success on the {select_episodes} selection episodes",

@@ -64,13 +64,17 @@ BC_RECIPES = {
     # line (the dict clone drove into crossing cars it had in view: a gap-acceptance error).
     # Development seeds 10000+i (200 episodes; selection on 100), training seeds 0 / 1 / 2:
     # dict 82.5 / 88.0 / 83.0 %, conflict 88.0 / 89.5 / 85.0 %
-    "Crossing": {"obs": "conflict", "frames": 1, "first": 100, "rounds": [25] * 4, "dart": 0.3},
+    # The cloning seed alone moves a clone by several points (74.5-89 % over seeds 0-2 with the
+    # dict observation), so each iterate keeps the best of 3 cloning seeds on the selection episodes.
+    "Crossing": {"obs": "conflict", "frames": 1, "first": 100, "rounds": [25] * 4, "dart": 0.3,
+                 "clone_candidates": 3},
 }
 #: optional recipe keys passed on to :func:`agents.imitation.dagger` as they are: ``failure_drop``
 #: (weight 0 on the last steps before each clone crash in the DAgger rounds), ``clone_seed`` (the
 #: cloning seed, apart from the episodes' DEMO_SEED) and ``action_grid`` ((speeds, steers): a
-#: categorical clone, :func:`agents.imitation.behaviour_clone`)
-RECIPE_OPTIONS = ("failure_drop", "clone_seed", "action_grid")
+#: categorical clone, :func:`agents.imitation.behaviour_clone`) and ``clone_candidates`` (clones
+#: with that many cloning seeds per DAgger iterate, the best on the selection episodes kept)
+RECIPE_OPTIONS = ("failure_drop", "clone_seed", "action_grid", "clone_candidates")
 #: PPO fine-tuning settings: a smaller step size and clip range than from scratch, a
 #: frozen-actor warm-up for the critic, and the BC log-std (σ ≈ 0.2), so that the first updates
 #: refine the cloned behaviour instead of overwriting it.

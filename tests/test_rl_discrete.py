@@ -172,3 +172,23 @@ def test_clone_seed_varies_the_training_but_not_the_episodes():
     np.testing.assert_array_equal(d0.actions[:d0.lengths[0]], d1.actions[:d1.lengths[0]])
     w0 = m0.policy.action_net.weight.detach().numpy()
     assert not np.allclose(w0, m1.policy.action_net.weight.detach().numpy())
+
+
+def test_clone_candidates_keep_the_best_cloning_seed_on_the_selection_episodes():
+    from agents.imitation import dagger
+
+    kwargs = {"n_episodes": 2, "rounds": [1], "seed": 0, "config": CONFIG, "expert": LaneKeeper(),
+              "epochs": 1, "hyperparams": ARCH, "keep": "best", "select_episodes": 2, "select_seed": 500}
+    model, _ = dagger("bjadwa/Oncoming-v0", **kwargs, clone_candidates=2)
+    rounds = model.bc_history["rounds"]
+    for entry in rounds:
+        assert len(entry["candidate_success"]) == 2
+        assert entry["select_success"] == max(entry["candidate_success"])
+        assert entry["clone_seed"] in (0, 1)
+        assert entry["candidate_success"][entry["clone_seed"]] == entry["select_success"]
+    chosen = rounds[model.bc_history["selected"]]
+    assert clone_success(model, "bjadwa/Oncoming-v0", 2, 500, CONFIG) == chosen["select_success"]
+    with pytest.raises(ValueError, match="clone_candidates"):
+        dagger("bjadwa/Oncoming-v0", **{**kwargs, "keep": "last"}, clone_candidates=2)
+    with pytest.raises(ValueError, match="clone_candidates"):
+        dagger("bjadwa/Oncoming-v0", **kwargs, clone_candidates=0)

@@ -35,7 +35,8 @@ class CrossingEnv(BjadwaEnv):
 
     ``"flat"`` (default): ``Box`` float32 of 48 values — speed, steering, lateral and heading
     error, goal in the ego frame, 5 path points ahead in the ego frame, 32 lidar ranges (layout in
-    ``bjadwa_env.observation``); ``"dict"`` adds the nearest movers.
+    ``bjadwa_env.observation``); ``"dict"`` adds the nearest movers. ``"conflict"`` adds
+    each of those movers' time to conflict with the ego's heading line.
 
     ## Rewards
 

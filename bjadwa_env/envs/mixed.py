@@ -39,7 +39,8 @@ class MixedEnv(GridMapEnv):
     ``"flat"`` (default): ``Box`` float32 of 48 values — speed, steering, lateral and heading
     error, goal in the ego frame, 5 path points ahead in the ego frame, 32 lidar ranges (layout in
     ``bjadwa_env.observation``); ``"dict"`` adds the 5 nearest movers' relative positions and
-    velocities.
+    velocities; ``"conflict"`` adds each of those movers' time to conflict with the ego's heading
+    line.
 
     ## Rewards
 
