@@ -36,8 +36,8 @@ class GridMapEnv(BjadwaEnv):
 
     ``"flat"`` (default): ``Box`` float32 of ``6 + 2K + N`` = 48 values — speed, steering,
     lateral and heading error to the path, goal in the ego frame, the next K = 5 path points in the
-    ego frame, N = 32 lidar ranges; ``"dict"`` adds the K nearest movers; ``"conflict"`` adds their time to conflict with the
-    ego's heading line. Layout and scales:
+    ego frame, N = 32 lidar ranges; ``"dict"`` adds the K nearest movers; ``"conflict"`` adds
+    their time to conflict with the ego's heading line. Layout and scales:
     ``bjadwa_env.observation``.
 
     ## Rewards
