@@ -634,20 +634,13 @@ def clone_success(model, env_id: str, n_episodes: int, seed: int,
     """Closed-loop success rate (``info["is_success"]`` at the end) of ``model`` driving alone,
     deterministically, on episodes ``reset(seed=seed + i)``; no expert labels, so these episodes do
     not count towards a demonstration budget."""
+    from agents.evaluation import run_episode
     from agents.policies import env_policy
 
     env = make_env(env_id, config, frames)
     policy = env_policy(model, env)  # a categorical clone drives through its command grid
-    successes = []
     try:
-        for i in range(int(n_episodes)):
-            obs, _ = env.reset(seed=int(seed) + i)
-            done, info = False, {}
-            while not done:
-                action, _ = policy.predict(obs, deterministic=True)
-                obs, _, terminated, truncated, info = env.step(action)
-                done = terminated or truncated
-            successes.append(bool(info.get("is_success", False)))
+        successes = [run_episode(env, policy, int(seed) + i)[0]["success"] for i in range(int(n_episodes))]
     finally:
         env.close()
     return float(np.mean(successes))
