@@ -56,10 +56,12 @@ SELECT_SEED = 1000
 #: per-scenario cloning recipe (``--obs``/``--frames``/``--first``/``--rounds`` override it): the
 #: observation, stacked frames, expert-driven episodes, DAgger rounds (clone-driven episodes per
 #: round) — 200 expert-labelled episodes in all — and the DART noise (action std) executed on top
-#: of the expert's labels in its own episodes; optional ``"bc"``: extra keyword arguments of
-#: :func:`agents.imitation.behaviour_clone` for every iterate (e.g. ``bound_labels``)
+#: of the expert's labels in its own episodes; ``"options"``: further keyword arguments of
+#: :func:`agents.imitation.dagger` (e.g. ``clone_candidates``, ``failure_drop``, ``clone_seed``,
+#: ``action_grid``), which hands those of :func:`agents.imitation.behaviour_clone` (e.g.
+#: ``bound_labels``, ``patience``) on to every iterate
 BC_RECIPES = {
-    "Oncoming": {"obs": "flat", "frames": 1, "first": 100, "rounds": [25] * 4, "dart": 0.0},
+    "Oncoming": {"obs": "flat", "frames": 1, "first": 100, "rounds": [25] * 4, "dart": 0.0, "options": {}},
     # "conflict": the dict observation plus each mover's time to conflict with the ego's heading
     # line (the dict clone drove into crossing cars it had in view: a gap-acceptance error).
     # Development seeds 10000+i (200 episodes; selection on 100), training seeds 0 / 1 / 2:
@@ -67,14 +69,8 @@ BC_RECIPES = {
     # The cloning seed alone moves a clone by several points (74.5-89 % over seeds 0-2 with the
     # dict observation), so each iterate keeps the best of 3 cloning seeds on the selection episodes.
     "Crossing": {"obs": "conflict", "frames": 1, "first": 100, "rounds": [25] * 4, "dart": 0.3,
-                 "clone_candidates": 3},
+                 "options": {"clone_candidates": 3}},
 }
-#: optional recipe keys passed on to :func:`agents.imitation.dagger` as they are: ``failure_drop``
-#: (weight 0 on the last steps before each clone crash in the DAgger rounds), ``clone_seed`` (the
-#: cloning seed, apart from the episodes' DEMO_SEED) and ``action_grid`` ((speeds, steers): a
-#: categorical clone, :func:`agents.imitation.behaviour_clone`) and ``clone_candidates`` (clones
-#: with that many cloning seeds per DAgger iterate, the best on the selection episodes kept)
-RECIPE_OPTIONS = ("failure_drop", "clone_seed", "action_grid", "clone_candidates")
 #: PPO fine-tuning settings: a smaller step size and clip range than from scratch, a
 #: frozen-actor warm-up for the critic, and the BC log-std (σ ≈ 0.2), so that the first updates
 #: refine the cloned behaviour instead of overwriting it.
@@ -143,8 +139,7 @@ def stage_bc(args) -> None:
         model, demos = dagger(env_id, n_labelled, rounds=rounds, seed=DEMO_SEED, config=config,
                               epochs=args.bc_epochs, hyperparams=BC_HYPERPARAMS, keep=args.keep,
                               select_episodes=args.select_episodes, select_seed=SELECT_SEED, frames=frames,
-                              action_noise=recipe["dart"], verbose=1, **recipe.get("bc", {}),
-                              **{k: recipe[k] for k in RECIPE_OPTIONS if k in recipe})
+                              action_noise=recipe["dart"], verbose=1, **recipe["options"])
         bc_s = time.perf_counter() - t0
         demos.save(work / "demos.npz")
         model.save(work / "bc_model.zip")
@@ -159,8 +154,7 @@ def stage_bc(args) -> None:
         ratio = bc["success_rate"] / expert["success_rate"] if expert["success_rate"] > 0 else float("nan")
         results = record(args.out, "bc", name, {
             "env_id": env_id, "config": config, "frames": frames, "dart_noise": recipe["dart"],
-            "recipe_options": {k: recipe[k] for k in RECIPE_OPTIONS if k in recipe},
-            "bc_options": recipe.get("bc", {}),
+            "recipe_options": recipe["options"],
             "demo_episodes": demos.n_episodes,
             "demo_steps": demos.n_steps, "dagger_rounds": hist.get("rounds"), "dagger_keep": args.keep,
             "dagger_selected_iterate": hist.get("selected"), "dagger_selection": hist.get("selection"),
