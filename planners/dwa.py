@@ -896,15 +896,17 @@ class _DWABase:
                                      else np.broadcast_to(mpos, (nk,) + mpos.shape))
         mscale = np.ones(len(mpos))
         if stops is not None:
+            disc_mover = _disc_layout(movers)[0]        # the mover of each disc
             # a yielding mover standing with the car in its way stays put while the car is there:
             # the static safety margin is enough (the mover's own margin would freeze a car that is
             # already inside it — boxed in by discs that wait for it)
             half = (0.5 * self.vehicle.length, 0.5 * self.vehicle.width)
             waiting = yielding_in_way(movers, state, half)[0] & (np.hypot(*movers.velocities.T) < 0.05)
-            mscale = np.where(waiting[_disc_layout(movers)[0]], 0.0, 1.0)
-        if stops is not None and np.isfinite(stops).any():
-            # the rest check extrapolates from the last predicted instant: a yielding mover stands there
-            mvel = np.where(np.isfinite(stops)[_disc_layout(movers)[0]][:, None], 0.0, mvel)
+            mscale = np.where(waiting[disc_mover], 0.0, 1.0)
+            if np.isfinite(stops).any():
+                # the rest check extrapolates from the last predicted instant: a yielding mover
+                # stands there
+                mvel = np.where(np.isfinite(stops)[disc_mover][:, None], 0.0, mvel)
         goal3 = np.zeros(3)
         if goal is not None and goal_radius > 0:
             goal3[:2] = np.asarray(goal, dtype=np.float64).reshape(2)
