@@ -37,9 +37,10 @@ LOCAL_OBJECT_STORE_BYTES = 256 * 1024 ** 2
 LOCAL_START_ATTEMPTS = 2
 #: seconds to wait for a cluster address to answer before giving up
 CONNECT_TIMEOUT_S = 10.0
-#: chunks per worker: enough to even out episodes of unequal length, few enough that each task's
-#: env and policy construction stays small beside its episodes
-CHUNKS_PER_WORKER = 4
+#: guided scheduling: each chunk is the remaining episodes over ``CHUNK_DIVISOR × workers``, so
+#: chunks shrink towards the end and the workers finish together, while the first, large chunks
+#: keep each task's env and policy construction small beside its episodes
+CHUNK_DIVISOR = 2
 
 
 class MissingExtra(ImportError, ValueError):
@@ -119,10 +120,16 @@ def init_ray(address: str | None = None, num_cpus: int | None = None) -> Any:
 
 
 def chunks(n: int, workers: int) -> list[tuple[int, int]]:
-    """``(start, count)`` of contiguous episode chunks covering ``range(n)`` for ``workers``."""
-    k = max(1, min(n, workers * CHUNKS_PER_WORKER))
-    size = math.ceil(n / k)
-    return [(s, min(size, n - s)) for s in range(0, n, size)]
+    """``(start, count)`` of contiguous episode chunks covering ``range(n)`` for ``workers``, in
+    order and shrinking (guided self-scheduling: ``ceil(remaining / (CHUNK_DIVISOR · workers))``),
+    so that the last tasks handed to the free workers are single episodes."""
+    out: list[tuple[int, int]] = []
+    start = 0
+    while start < n:
+        count = math.ceil((n - start) / (CHUNK_DIVISOR * max(1, workers)))
+        out.append((start, count))
+        start += count
+    return out
 
 
 def map_chunks(fn: Callable[..., Any], n: int, workers: int, *args: Any, **kwargs: Any) -> list[Any]:

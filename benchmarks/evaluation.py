@@ -23,14 +23,16 @@ describes every policy), every episode's row to the CSV sidecar ``episodes/evalu
 beside it (not committed; :mod:`benchmarks.smoothness` reads it), and the speed-profile comparison
 plots of seed ``--seed`` to ``evaluation_plots/`` — all in ``benchmarks/scratch/``, or in the
 committed ``benchmarks/results/`` with ``--record``. ``--merge`` keeps what an earlier run wrote
-there and replaces only the (section, env, policy) entries run now (so the runs can be made one at
-a time); the JSON's ``"runs"`` lists the provenance of each.
+there and replaces only the (section, env, policy) entries run now, reading the file as it is at
+each save (so runs of disjoint entries can be made one at a time, or side by side into one file);
+the JSON's ``"runs"`` lists the provenance of each.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import hashlib
 import json
 import os
@@ -188,17 +190,9 @@ def main() -> None:
     results_dir = path.parent
     out: dict[str, Any] = {"seed": args.seed, "config": config, "static_config": STATIC_CONFIG,
                            "policies": POLICIES, "envs": {}, "static": {}, "runs": []}
-    old_rows: list[dict[str, Any]] = []
-    if args.merge and path.is_file():
-        old = json.loads(path.read_text())
-        if old.get("seed") != args.seed or old.get("config") != config:
-            raise ValueError(f"--merge: {path} was run with seed {old.get('seed')} and config "
-                             f"{old.get('config')}, not {args.seed} and {config}")
-        for key in ("envs", "static"):
-            out[key] = old.get(key, {})
-        out["runs"] = old.get("runs", [])
-        out.update({k: v for k, v in old.items() if k not in out and k != "provenance"})
-        old_rows = [{**r, "_old": True} for r in _read_rows(episodes_path(path))]
+    if args.merge:
+        _merge_base(path, args.seed, config)           # refuse a mismatched file before running
+    save = functools.partial(_save, path, merge=args.merge, run_id=f"{os.getpid()}@{time.time():.0f}")
     specs: dict[str, tuple[Any, int]] = {"expert": ("expert", args.episodes),
                                          "classic": ("classic", args.classic_episodes)}
     specs.update({name: (VARIANTS[name][1], args.variant_episodes) for name in args.variants})
@@ -222,7 +216,7 @@ def main() -> None:
                                                                  "partial": True}
                     rows = [{"section": section, "env_id": env_id, "policy": name, **_jsonable(r)}
                             for r in rep.rows]
-                    _save(path, out, ran | {(section, env_id, name)}, old_rows + done + rows)
+                    save(out, ran | {(section, env_id, name)}, done + rows)
 
                 rep, distinct, steps = evaluate_static(spec, env_id, n, args.seed, cfg, name, partial)
             else:
@@ -240,28 +234,53 @@ def main() -> None:
                          for r in rep.rows]
             print(f"[{section}] {env_id} {name}: {n} episodes ({distinct} driven), {steps} steps in "
                   f"{wall:.1f} s ({steps / wall:.0f} steps/s)", flush=True)
-            _save(path, out, ran, old_rows + episodes)      # after every policy: a partial run keeps its part
+            save(out, ran, episodes)      # after every policy: a partial run keeps its part
         if not reports:
             continue
         print(format_table({k: r.aggregates() for k, r in reports.items()}, title=f"[{section}] {env_id}"),
               flush=True)
         if section == "envs":
             Comparison(env_id, reports).plot(results_dir / "evaluation_plots")
-    _save(path, out, ran, old_rows + episodes)
+    save(out, ran, episodes)
     print(f"wrote {path} and {episodes_path(path)}")
 
 
-def _save(path: Path, out: dict[str, Any], ran: set[tuple[str, str, str]],
-          rows: list[dict[str, Any]]) -> None:
-    """Write the JSON (with this run's entries and provenance in ``"runs"``) and the episodes CSV,
-    the rows of the (section, env, policy) entries run now replacing earlier ones."""
-    doc = {**out, "runs": [*out["runs"], {"entries": sorted(f"{s}/{e}/{p}" for s, e, p in ran),
-                                          "provenance": provenance()}]}
-    fresh = [r for r in rows if "_old" not in r]
-    kept = [r for r in rows if "_old" in r
-            and (r.get("section", "envs"), r.get("env_id"), r.get("policy")) not in ran]
+def _merge_base(path: Path, seed: int, config: dict[str, Any] | None) -> dict[str, Any]:
+    """The earlier run's JSON at ``path`` (``{}`` if none), refused if its seed or config differ."""
+    if not path.is_file():
+        return {}
+    old = json.loads(path.read_text())
+    if old.get("seed") != seed or old.get("config") != config:
+        raise ValueError(f"--merge: {path} was run with seed {old.get('seed')} and config "
+                         f"{old.get('config')}, not {seed} and {config}")
+    return old
+
+
+def _save(path: Path, out: dict[str, Any], ran: set[tuple[str, str, str]], rows: list[dict[str, Any]],
+          merge: bool = False, run_id: str = "") -> None:
+    """Write the JSON (this run's entries, with its provenance in ``"runs"``) and the episodes CSV.
+
+    With ``merge``, the file as it is *now* is read and only the (section, env, policy) entries of
+    this run replace its own: runs of disjoint entries can go on side by side into one file.
+    """
+    doc = {**out, "envs": {}, "static": {}}
+    runs: list[dict[str, Any]] = []
+    kept: list[dict[str, Any]] = []
+    if merge:
+        old = _merge_base(path, out["seed"], out["config"])
+        doc.update({k: v for k, v in old.items() if k not in doc and k != "provenance"})
+        for key in ("envs", "static"):
+            doc[key] = {env: dict(policies) for env, policies in old.get(key, {}).items()}
+        runs = [r for r in old.get("runs", []) if r.get("run_id") != run_id]
+        kept = [r for r in _read_rows(episodes_path(path))
+                if (r.get("section", "envs"), r.get("env_id"), r.get("policy")) not in ran]
+    for key in ("envs", "static"):
+        for env, policies in out[key].items():
+            doc[key].setdefault(env, {}).update(policies)
+    doc["runs"] = [*runs, {"run_id": run_id, "entries": sorted(f"{s}/{e}/{p}" for s, e, p in ran),
+                           "provenance": provenance()}]
     write_json(path, doc)
-    write_rows_csv(episodes_path(path), [{k: v for k, v in r.items() if k != "_old"} for r in kept] + fresh)
+    write_rows_csv(episodes_path(path), kept + rows)
 
 
 if __name__ == "__main__":

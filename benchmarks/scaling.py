@@ -14,10 +14,13 @@ Needs the ``distributed`` extra. Writes ``scaling.json`` into ``benchmarks/scrat
   training loop (sampling and learning, which PPO alternates); RLlib's one-off build (actors,
   imports) is reported apart, as ``build_s``. RLlib's own sampling / learning timers of the last
   iteration give the share of each, from which the expected gain of more runners follows
-  (Amdahl: the Learner's share does not shrink with runners).
+  (Amdahl: the Learner's share does not shrink with runners). The env is stepped once before
+  timing (``warm_up_s``), so that no engine is timed compiling its kernels.
 * **Episodes.** ``evaluate("expert", env, n, seed=0)`` serially, then with ``workers=2``; the
   parallel wall time includes starting the Ray worker processes (Ray itself is started before
-  timing: ``ray_init_s``). The rows are checked identical (all but ``plan_ms``).
+  timing: ``ray_init_s``). One untimed episode before (``warm_up_s``) compiles the numba kernels,
+  or loads them from numba's disk cache, so that neither side is timed compiling. The rows are
+  checked identical (all but ``plan_ms``).
 
 The machine is shared: the 1-minute load average before and after each part is recorded.
 """
@@ -43,6 +46,22 @@ from benchmarks._common import add_record_argument, output_path, write_json  # n
 
 def _load() -> float:
     return os.getloadavg()[0]
+
+
+def warm_up_env(env_id: str, steps: int = 50) -> float:
+    """Step ``env_id`` once in this process so its numba kernels are compiled (and cached on disk for
+    the Ray workers) before anything is timed; returns the seconds it took."""
+    import gymnasium as gym
+
+    import bjadwa_env  # noqa: F401  (registers the ids)
+
+    t0 = time.perf_counter()
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    for _ in range(steps):
+        env.step(env.action_space.sample())
+    env.close()
+    return time.perf_counter() - t0
 
 
 def sb3_ppo(env_id: str, steps: int, seed: int) -> dict:
@@ -76,6 +95,9 @@ def episodes(env_id: str, n: int, workers: int, seed: int) -> dict:
     from agents.distributed import init_ray
     from agents.evaluation import COLUMNS, evaluate
 
+    t0 = time.perf_counter()      # one episode off the report seeds: compiles / loads the kernels
+    evaluate("expert", env_id, 1, seed=seed + n, keep_traces=0, progress=False)
+    warm_up_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     serial = evaluate("expert", env_id, n, seed=seed, keep_traces=0)
     serial_s = time.perf_counter() - t0
@@ -92,11 +114,29 @@ def episodes(env_id: str, n: int, workers: int, seed: int) -> dict:
                    for c in keep)
 
     identical = all(same(a, b) for a, b in zip(serial.rows, parallel.rows, strict=True))
+    episode_steps = [int(r["steps"]) for r in serial.rows]
     return {"env_id": env_id, "episodes": n, "seed": seed, "workers": workers,
-            "env_steps": int(sum(r["steps"] for r in serial.rows)),
-            "serial_s": serial_s, "parallel_s": parallel_s, "ray_init_s": ray_init_s,
+            "env_steps": int(sum(episode_steps)), "episode_steps": episode_steps,
+            "warm_up_s": warm_up_s, "serial_s": serial_s, "parallel_s": parallel_s, "ray_init_s": ray_init_s,
             "speedup": serial_s / parallel_s, "rows_identical": identical,
             "success_rate": serial.aggregates()["success_rate"]}
+
+
+def expected_speedup(episode_steps: list[int], workers: int, serial_s: float, startup_s: float) -> float:
+    """Expected speed-up of ``workers`` over serial for these episodes: the chunks of
+    :func:`agents.distributed.chunks` handed, in order, to whichever worker is free first (as
+    ``map_chunks`` does), each chunk costing its share of the serial time by env steps, plus each
+    worker's start-up. The longest worker's total is the parallel wall time."""
+    import heapq
+
+    from agents.distributed import chunks
+
+    per_step = serial_s / max(1, sum(episode_steps))
+    free_at = [startup_s] * workers
+    for start, count in chunks(len(episode_steps), workers):
+        t = heapq.heappop(free_at)
+        heapq.heappush(free_at, t + per_step * sum(episode_steps[start:start + count]))
+    return serial_s / max(free_at)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -126,6 +166,7 @@ def main(argv: list[str] | None = None) -> int:
                             "each part (above 2 means other jobs competed for the cores)"}
     if args.part in ("all", "rl"):
         init_ray()
+        warm_up_s = warm_up_env(args.rl_env)
         load0 = _load()
         rows = [sb3_ppo(args.rl_env, args.rl_steps, args.seed)]
         for runners in (1, 2):
@@ -141,18 +182,17 @@ def main(argv: list[str] | None = None) -> int:
             # Amdahl with the Learner's share fixed: K runners split only the sampling share
             "expected_speedup_vs_2_runners": {str(k): 1.0 / (learn_share + (1.0 - learn_share) * 2 / k)
                                               for k in (4, 8, 16, 32)},
-            "load_1min_before": load0, "load_1min_after": _load(),
+            "warm_up_s": warm_up_s, "load_1min_before": load0, "load_1min_after": _load(),
         }
         print(json.dumps(data["rl"], indent=1), flush=True)
     if args.part in ("all", "episodes"):
         load0 = _load()
         row = episodes(args.env, args.episodes, args.workers, args.seed)
-        # per-worker start-up (process, imports, numba caches) as the excess over a perfect split;
-        # K workers of the same speed: serial / (overhead + serial / K), as long as n >= 4 K chunks
+        # per-worker start-up (process, imports, numba caches) as the excess over a perfect split
         overhead = max(0.0, row["parallel_s"] - row["serial_s"] / args.workers)
         row["startup_overhead_s"] = overhead
-        row["expected_speedup"] = {str(k): row["serial_s"] / (overhead + row["serial_s"] / k)
-                                   for k in (4, 8, 16, 32)}
+        row["expected_speedup"] = {str(k): expected_speedup(row["episode_steps"], k, row["serial_s"],
+                                                            overhead) for k in (4, 8, 16, 32)}
         data["episodes"] = row | {"goal_speedup": 1.7, "goal_met": row["speedup"] >= 1.7,
                                   "load_1min_before": load0, "load_1min_after": _load()}
         print(json.dumps(data["episodes"], indent=1), flush=True)

@@ -52,6 +52,9 @@ def test_chunks_cover_the_episodes_in_order():
             assert [s for s, _ in cs] == sorted(s for s, _ in cs)
             assert sum(c for _, c in cs) == n and all(c > 0 for _, c in cs)
             assert [i for s, c in cs for i in range(s, s + c)] == list(range(n))
+            counts = [c for _, c in cs]
+            assert counts == sorted(counts, reverse=True) and counts[-1] == 1   # guided: shrinking to 1
+    assert chunks(200, 2)[0] == (0, 50) and len(chunks(200, 2)) < 40
 
 
 def test_evaluate_parallel_equals_serial():

@@ -3,11 +3,15 @@
 The blocks of one file run in order in one namespace (a page's later examples may use the names an
 earlier one defined), in a scratch working directory that sees the repository's ``data/`` folder,
 so that a renamed argument or a changed return value breaks the suite. Blocks that are not meant to
-run (shell commands, output) are fenced as ``bash`` or ``text``.
+run (shell commands, output) are fenced as ``bash`` or ``text``. A page whose blocks need an optional
+extra says so in a first line ``# requires: <module>`` (e.g. ``# requires: ray``): its blocks run where
+that module is installed (CI's second venv has the ``distributed`` extra) and the page is skipped
+elsewhere, with the reason.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import re
 from pathlib import Path
@@ -16,6 +20,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC_FILES = sorted([ROOT / "README.md", ROOT / "CONTRIBUTING.md", *(ROOT / "docs").rglob("*.md")])
+REQUIRES = re.compile(r"^# requires: ([\w.]+)\s*$", re.M)
 FENCE = re.compile(r"^```(\w*)[^\n]*\n(.*?)^```\s*$", re.S | re.M)
 
 
@@ -44,9 +49,21 @@ def test_fences_are_labelled() -> None:
             assert m.group(1), f"{path.relative_to(ROOT)}:{line}: a code fence without a language"
 
 
-@pytest.mark.parametrize("path", [p for p in DOC_FILES if p.exists() and python_blocks(p)],
-                         ids=lambda p: str(p.relative_to(ROOT)))
+def _requires(path: Path) -> list[str]:
+    return sorted({m for _, src in python_blocks(path) for m in REQUIRES.findall(src)})
+
+
+def _page_param(path: Path) -> object:
+    # pages that start Ray run in the worker of the other Ray tests (one local instance per process)
+    marks = [pytest.mark.xdist_group("ray")] if "ray" in _requires(path) else []
+    return pytest.param(path, marks=marks, id=str(path.relative_to(ROOT)))
+
+
+@pytest.mark.parametrize("path", [_page_param(p) for p in DOC_FILES if p.exists() and python_blocks(p)])
 def test_python_examples_run(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    missing = [m for m in _requires(path) if importlib.util.find_spec(m) is None]
+    if missing:
+        pytest.skip(f"{path.relative_to(ROOT)} needs {', '.join(missing)} (an optional extra)")
     (tmp_path / "data").symlink_to(ROOT / "data", target_is_directory=True)
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")

@@ -75,6 +75,22 @@ def test_policy_acts_like_the_rllib_module(run_dir):
         np.testing.assert_allclose(policy.predict(o)[0], np.clip(mean, -1.0, 1.0), rtol=0, atol=1e-6)
 
 
+def test_same_seed_gives_the_same_weights(run_dir, tmp_path):
+    """Within one machine, a second run with the same seed and settings ends with the same weights,
+    bit for bit (what docs/distributed.md's reproducibility section promises)."""
+    again = tmp_path / "again"
+    rc = main(["train", "--engine", "rllib", "--algo", "ppo", "--env", ENV, "--timesteps", str(STEPS),
+               "--num-env-runners", "1", "--seed", "3", "--log-dir", str(again)])
+    assert rc == 0
+    first = json.loads((run_dir / RUN_FILE).read_text())
+    second = json.loads((again / RUN_FILE).read_text())
+    a = np.load(run_dir / first["checkpoint"] / WEIGHTS_FILE)
+    b = np.load(again / second["checkpoint"] / WEIGHTS_FILE)
+    assert sorted(a.files) == sorted(b.files) and a.files
+    for name in a.files:
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+
+
 def test_checkpoint_in_the_comparison_table(run_dir, capsys):
     result = compare({"rllib": str(run_dir), "expert": "expert"}, ENV, n_episodes=1, seed=7)
     assert list(result.reports) == ["rllib", "expert"]
