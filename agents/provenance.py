@@ -42,11 +42,12 @@ def _git(*args: str) -> str | None:
 
 def git_commit() -> tuple[str | None, bool | None]:
     """``(commit hash, dirty)`` of the checkout this package runs from; ``(None, None)`` outside
-    a git checkout. ``dirty``: tracked files differ from the commit."""
+    a git checkout. ``dirty``: tracked files differ from the commit, the results files themselves
+    (``benchmarks/results/``, which a benchmark run rewrites) aside."""
     commit = _git("rev-parse", "HEAD")
     if not commit:
         return None, None
-    status = _git("status", "--porcelain", "--untracked-files=no")
+    status = _git("status", "--porcelain", "--untracked-files=no", "--", ".", ":(exclude)benchmarks/results")
     return commit, (None if status is None else bool(status))
 
 
