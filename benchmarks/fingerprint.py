@@ -8,6 +8,10 @@ path. Run it before and after a change and compare::
     python benchmarks/fingerprint.py --out /tmp/before.json          # on the old commit
     python benchmarks/fingerprint.py --out /tmp/after.json --compare /tmp/before.json
 
+(without ``--out``: ``benchmarks/scratch/fingerprint.json``; ``--record`` keeps the fingerprint of a
+release in ``benchmarks/results/``, to compare later work against without checking the old commit
+out). The file carries its provenance (the commit it fingerprints).
+
 ``--compare`` prints every entry that differs and exits with status 1 if any does. The default
 (``--seeds 12``) drives the expert and the classic on Oncoming, Crossing and Mixed with their movers
 and on static Mixed and GridMap; ``--seeds 200`` is the full check of a release.
@@ -27,6 +31,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
+
+from benchmarks._common import add_record_argument, output_path, write_json  # noqa: E402
 
 #: (label, env id, extra config)
 SCENES: tuple[tuple[str, str, dict[str, Any]], ...] = (
@@ -105,17 +111,19 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", type=int, default=12, help="episodes per scene and policy")
     ap.add_argument("--part", choices=("all", "episodes", "planning"), default="all")
-    ap.add_argument("--out", required=True, help="fingerprint JSON to write")
+    ap.add_argument("--out", default=None, help="fingerprint JSON to write (default: see --record)")
     ap.add_argument("--compare", default=None, help="an earlier fingerprint JSON to compare with")
+    add_record_argument(ap)
     args = ap.parse_args(argv)
+    out = output_path("fingerprint.json", args.record, explicit=args.out)
     doc: dict[str, Any] = {"seeds": args.seeds, "part": args.part}
     if args.part in ("all", "planning"):
         doc["planning"] = planning_fingerprints()
     if args.part in ("all", "episodes"):
         doc["episodes"] = episode_fingerprints(args.seeds)
-    Path(args.out).write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
+    write_json(out, doc)
     n = sum(len(doc.get(k, {})) for k in ("planning", "episodes"))
-    print(f"wrote {n} fingerprints to {args.out}")
+    print(f"wrote {n} fingerprints to {out}")
     if args.compare is None:
         return 0
     old = json.loads(Path(args.compare).read_text())
