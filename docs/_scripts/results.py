@@ -325,8 +325,6 @@ TITLES: dict[str, str] = {
     "bja_star_sweep": "BJA* defaults: the held-out sweep",
     "bja_star_sweep_dense": "BJA* sweep: a separate dense-interval weight",
     "bja_star_sweep_alternation": "BJA* sweep: cardinality alternation",
-    "evaluation_mixed2": "Expert vs baseline on Mixed: the earlier measurement",
-    "evaluation_mixed2_roads": "Expert vs baseline on the road scenes: the earlier measurement",
 }
 
 #: figures shown on a page, if the file exists: stem -> [(caption, path under benchmarks/results)]
