@@ -212,12 +212,17 @@ def evaluation(d: dict[str, Any]) -> str:
            f"seeded episodes (episode *i* is `reset(seed={fmt(d.get('seed'))} + i)`). "
            "\"steps/s\" is env steps per wall second of the whole loop, planning included. Reproduce: "
            "`python benchmarks/evaluation.py --record`.\n"]
-    for env_id, policies in d.get("envs", {}).items():
-        rows = [dict(p.get("aggregates", {}), policy=name, steps_per_s=get(p, "speed.steps_per_s"))
-                for name, p in policies.items()]
-        out += [f"## `{env_id}`\n",
-                table(rows, [("policy", "policy", "str"), *_agg_cols(rows),
-                             ("steps/s", "steps_per_s", "int")])]
+    sections = (("envs", "With their movers", ""),
+                ("static", "Static scenes", f" with `{json.dumps(d.get('static_config') or {})}`"))
+    for key, heading, suffix in sections:
+        if d.get(key):
+            out.append(f"## {heading}\n")
+        for env_id, policies in d.get(key, {}).items():
+            rows = [dict(p.get("aggregates", {}), policy=name, steps_per_s=get(p, "speed.steps_per_s"))
+                    for name, p in policies.items()]
+            out += [f"### `{env_id}`{suffix}\n",
+                    table(rows, [("policy", "policy", "str"), *_agg_cols(rows),
+                                 ("steps/s", "steps_per_s", "int")])]
     return "\n".join(out)
 
 
