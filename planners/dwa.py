@@ -11,21 +11,25 @@ One control step:
 2. **Rollouts.** Each constant command is rolled out for ``horizon`` seconds at ``dt`` with
    :func:`planners.vehicle.step_state` (the function the env steps the ego with), followed by a
    braking tail (command ``v = 0``, same steering) until the car stands still. All samples are
-   rolled out, checked and scored in one compiled pass (:func:`_evaluate`).
+   rolled out, checked and scored in one compiled pass (:func:`_evaluate`), which reads its inputs
+   as named tuples: :class:`Rollouts`, :class:`StaticScene`,
+   :class:`planners.prediction.MoverForecast`, :class:`Admissibility`, :class:`Scoring`.
 3. **Admissibility.** The car is covered by ``n_ego_discs`` discs along its length. A rollout is
    inadmissible if any disc, at any instant of the rollout *or of its braking tail*, comes within
    ``safety_margin`` of a static obstacle (cells of the grid, outside the map counts as blocked;
    exact disc-to-square distance near obstacles, the grid's distance transform farther away) or of
    a moving obstacle **predicted at the same future instant** with constant velocity
-   (``p(t) = p₀ + v·t``, reflected at the ends of a mover's known patrol line, see
-   :func:`predict_discs`; each mover is covered by discs along its footprint), for which the margin
-   is ``safety_margin + mover_margin + mover_margin_growth·t`` (the prediction grows uncertain).
+   (``p(t) = p₀ + v·t``, reflected at the ends of a mover's known patrol line; each mover is
+   covered by discs along its footprint: :mod:`planners.prediction`), for which the margin is
+   ``safety_margin + mover_margin + mover_margin_growth·t`` (the prediction grows uncertain).
    "Cannot stop before the nearest obstacle" is exactly a collision in the braking tail; a stop
    line from the fusion's gap acceptance (``stop_at``) is respected the same way (the tail must
    end before it). The improved DWA also asks
    that the car can *rest* where the tail ends for ``rest_horizon`` s without a predicted mover
    running into it (a stopped car in a mover's way is hit, even if not at fault).
-4. **Scoring** (improved DWA, every term in [0, 1]):
+4. **Scoring** (improved DWA, every term in [0, 1]; each term is a compiled function below:
+   :func:`speed_term`, :func:`path_heading_term`, :func:`goal_direction_term`,
+   :func:`safety_term`, combined in :func:`_choose`):
 
    * ``V = tanh(v_c / v_max) / tanh(1)`` — speed, Eq. 9, ``v_c`` the rollout's mean speed,
      normalised so full speed scores 1;
@@ -49,7 +53,8 @@ One control step:
    The classic DWA scores ``G = α·heading + β·dist + γ·velocity`` with each term divided by its
    maximum over the admissible samples (Fox et al.'s normalisation): heading = ``1 − |θ_t − θ_g|/π``
    (θ_g the bearing to the rollout's local goal, placed along the path as for Eq. 11),
-   dist = the rollout's smallest gap capped at ``clearance_cap``, velocity = commanded speed. It
+   dist = the rollout's smallest gap capped at ``clearance_cap``, velocity = commanded speed
+   (:func:`_score_terms`). It
    knows no motion model: moving obstacles are seen as static at their current positions (what a
    range sensor shows), or not at all with ``movers_as_static=False``.
 5. **Choice.** The admissible sample with the highest ``G`` (the first on ties). If none is
@@ -64,13 +69,16 @@ from __future__ import annotations
 
 import math
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass, fields
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from planners.grid import GridMap, register_cache
 from planners.obstacles import MovingObstacles
+from planners.prediction import MoverForecast, forecast
 from planners.vehicle import VehicleParams, step_state
 
 MODE_IMPROVED, MODE_CLASSIC = 0, 1
@@ -79,29 +87,24 @@ _HALF_DIAG = 0.5 * math.sqrt(2.0)
 
 
 # ---------------------------------------------------------------------------------------- configs
+def _require(cfg: object, keys: tuple[str, ...], ok: Callable[[float], bool], rule: str) -> None:
+    """Raise a ValueError naming the first of ``keys`` whose value in ``cfg`` is not ``ok``."""
+    for key in keys:
+        val = getattr(cfg, key)
+        if not ok(val):
+            raise ValueError(f"{type(cfg).__name__}.{key} must be {rule}, got {val}")
+
+
 def _check_config(cfg: object) -> None:
     """Validate every field of a DWA config dataclass, naming the offending key."""
-    name = type(cfg).__name__
-    for f in fields(cfg):  # type: ignore[arg-type]
-        val = getattr(cfg, f.name)
-        if isinstance(val, bool):
-            continue
-        if not np.isfinite(val):
-            raise ValueError(f"{name}.{f.name} must be finite, got {val}")
-    pos = ("horizon", "dt", "window_time")
-    nonneg = ("safety_margin", "mover_margin")
-    for key in pos:
-        if getattr(cfg, key) <= 0:
-            raise ValueError(f"{name}.{key} must be > 0, got {getattr(cfg, key)}")
-    for key in nonneg:
-        if getattr(cfg, key) < 0:
-            raise ValueError(f"{name}.{key} must be >= 0, got {getattr(cfg, key)}")
-    for key in ("n_speed", "n_steer", "n_ego_discs"):
-        val = getattr(cfg, key)
-        if int(val) != val or val < 1:
-            raise ValueError(f"{name}.{key} must be a positive integer, got {val}")
+    numbers = tuple(f.name for f in fields(cfg) if not isinstance(getattr(cfg, f.name), bool))  # type: ignore
+    _require(cfg, numbers, np.isfinite, "finite")
+    _require(cfg, ("horizon", "dt", "window_time"), lambda v: v > 0, "> 0")
+    _require(cfg, ("safety_margin", "mover_margin"), lambda v: v >= 0, ">= 0")
+    _require(cfg, ("n_speed", "n_steer", "n_ego_discs"), lambda v: int(v) == v and v >= 1,
+             "a positive integer")
     if cfg.horizon < cfg.dt:  # type: ignore[attr-defined]
-        raise ValueError(f"{name}.horizon ({cfg.horizon}) must be >= dt ({cfg.dt})")  # type: ignore
+        raise ValueError(f"{type(cfg).__name__}.horizon ({cfg.horizon}) must be >= dt ({cfg.dt})")  # type: ignore
 
 
 @dataclass(frozen=True)
@@ -142,7 +145,7 @@ class ImprovedDWAConfig(DWAConfig):
     ``rest_horizon`` (s): where a rollout's braking tail ends, the car must be able to stand that
     long without a predicted mover reaching it (never stop in a mover's way). ``yield_gap`` (m): a
     mover that yields to the car (``MovingObstacles.yields``) and has it in its way is predicted to
-    stop this far before it (:func:`yield_stop_times`; 0.4 m is the env's IDM jam distance
+    stop this far before it (:func:`planners.prediction.yield_stop_times`; 0.4 m is the env's IDM jam distance
     ``traffic.idm_min_gap``), so the car neither flees from it nor
     refuses to stand where it will be met. ``sigma_s`` is the
     perception range of Eq. 12 (m), ``theta_max``
@@ -167,18 +170,11 @@ class ImprovedDWAConfig(DWAConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        for key in ("alpha", "lam", "eta"):
-            val = getattr(self, key)
-            if not 0.0 <= val <= 1.0:
-                raise ValueError(f"ImprovedDWAConfig.{key} must be in [0, 1] (paper §2.2.4), got {val}")
-        if self.mu < 0:
-            raise ValueError(f"ImprovedDWAConfig.mu must be >= 0 (paper §2.2.4), got {self.mu}")
-        for key in ("sigma_s", "theta_max", "density_radius", "lookahead"):
-            if getattr(self, key) <= 0:
-                raise ValueError(f"ImprovedDWAConfig.{key} must be > 0, got {getattr(self, key)}")
-        for key in ("density_gain", "mover_margin_growth", "rest_horizon", "yield_gap"):
-            if getattr(self, key) < 0:
-                raise ValueError(f"ImprovedDWAConfig.{key} must be >= 0, got {getattr(self, key)}")
+        _require(self, ("alpha", "lam", "eta"), lambda v: 0.0 <= v <= 1.0, "in [0, 1] (paper §2.2.4)")
+        _require(self, ("mu",), lambda v: v >= 0, ">= 0 (paper §2.2.4)")
+        _require(self, ("sigma_s", "theta_max", "density_radius", "lookahead"), lambda v: v > 0, "> 0")
+        _require(self, ("density_gain", "mover_margin_growth", "rest_horizon", "yield_gap"),
+                 lambda v: v >= 0, ">= 0")
 
     def effective_weights(self, density: float) -> np.ndarray:
         """``(α, μ_eff, λ_eff, η)`` at local obstacle density ``density`` ∈ [0, 1] (adaptive σ, Eq. 13)."""
@@ -209,13 +205,9 @@ class ClassicDWAConfig(DWAConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        for key in ("heading_weight", "clearance_weight", "velocity_weight"):
-            if getattr(self, key) < 0:
-                raise ValueError(f"ClassicDWAConfig.{key} must be >= 0, got {getattr(self, key)}")
-        if self.clearance_cap <= 0:
-            raise ValueError(f"ClassicDWAConfig.clearance_cap must be > 0, got {self.clearance_cap}")
-        if self.lookahead < 0:
-            raise ValueError(f"ClassicDWAConfig.lookahead must be >= 0, got {self.lookahead}")
+        _require(self, ("heading_weight", "clearance_weight", "velocity_weight"), lambda v: v >= 0, ">= 0")
+        _require(self, ("clearance_cap",), lambda v: v > 0, "> 0")
+        _require(self, ("lookahead",), lambda v: v >= 0, ">= 0")
 
 
 # ---------------------------------------------------------------------------------------- result
@@ -433,230 +425,366 @@ def local_density(blocked: np.ndarray, res: float, x: float, y: float, radius: f
     return min(1.0, occ / max(total, 1) + mover_area / area)
 
 
-@njit(cache=True)
-def _evaluate(state, commands, steps, tail_steps, limits, dt, blocked, res, clearance, field, fres,
-              disc_offsets, disc_radius, margin, mpos, mvel, mrad, mscale, mpred, predict_movers,
-              path, target, goal, weights, params, mode, traj, terms, gap, admissible, scores, ttc):
-    """Roll out, check and score every command in one pass (see the module docstring).
+# ---------------------------------------------------------------------------------------- kernel inputs
+class Rollouts(NamedTuple):
+    """How every command of the window is rolled out (one control step)."""
 
-    ``params = (sigma_s, theta_max, clearance_cap, v_max, near, far, lookahead, mover_margin,
-    mover_margin_growth, rest_horizon, s_stop)``: static distances
-    are exact below ``near`` and need not be looked up while provably beyond ``far`` (both centre
-    distances). ``goal = (x, y, radius)``: a rollout that comes within ``radius`` of the final goal
-    has arrived (the episode ends there), so nothing after that instant is checked or scored.
-    ``s_stop >= 0`` is a stop line (arc length along ``path``): a rollout whose braking tail ends
-    beyond it is inadmissible. ``rest_horizon > 0``: the car must also be able to rest where the
-    braking tail ends for that long without a predicted mover reaching it.
-    Fills ``traj``, ``terms``, ``gap``, ``admissible``, ``scores`` and ``ttc`` (time of each rollout's
-    first violation, ``inf`` if none); returns the best admissible index or -1.
-    """
-    n = commands.shape[0]
-    nd = disc_offsets.shape[0]
-    nm = mpos.shape[0]
-    use_field = field.shape[0] > 1
-    sigma_s, theta_max, cap, vmax = params[0], params[1], params[2], params[3]
-    near, far, lookahead = params[4], params[5], params[6]
-    mover_margin, mover_growth, rest_horizon, s_stop = params[7], params[8], params[9], params[10]
-    if not predict_movers:
-        rest_horizon = 0.0
-    reach = disc_radius + np.abs(disc_offsets).max() + margin
-    # relevant[k, m]: mover m can come within `cap` of the car at step k (the car moves at most
-    # v_max·t from where it is), so far movers cost nothing in the inner loop
-    nk = steps + tail_steps
+    steps: int                  # commanded steps: horizon / dt
+    tail_steps: int             # at most this many braking steps after them (command v = 0)
+    dt: float                   # s
+    limits: np.ndarray          # VehicleParams.as_array(), for step_state
+    disc_offsets: np.ndarray    # the car's covering discs, offsets along its heading (m)
+    disc_radius: float          # their common radius (m)
+    goal: np.ndarray            # (x, y, radius): a rollout within radius of the final goal has arrived
+
+
+class StaticScene(NamedTuple):
+    """The static obstacles: the grid and its distance look-ups."""
+
+    blocked: np.ndarray         # (H, W) bool
+    res: float                  # m per cell
+    clearance: np.ndarray       # the grid's distance transform (m)
+    field: np.ndarray           # the fine distance field of distance_field (empty: none)
+    fres: float                 # its spacing (m)
+    near: float                 # static distances are exact below this (disc-centre distance, m)
+    far: float                  # and need no look-up while provably beyond this
+
+
+class Admissibility(NamedTuple):
+    """What makes a rollout inadmissible (module docstring, step 3)."""
+
+    margin: float               # safety_margin: the gap kept from every obstacle (m)
+    mover_margin: float         # extra gap kept from a mover (m)
+    mover_growth: float         # ... growing by this per second of prediction (m/s)
+    rest_horizon: float         # the car must rest this long where its braking tail ends (s; 0 = off)
+    s_stop: float               # a stop line: arc length along the path (m; < 0 = none)
+
+
+class Scoring(NamedTuple):
+    """How admissible rollouts are scored (module docstring, step 4)."""
+
+    mode: int                   # MODE_IMPROVED (Eq. 9-13) or MODE_CLASSIC (Fox et al.)
+    weights: np.ndarray         # improved: (α, μ_eff, λ_eff, η); classic: (heading, dist, velocity, 0)
+    sigma_s: float              # perception range of the safety term S (Eq. 12, m)
+    theta_max: float            # heading deviation scoring 0 in θ (Eq. 10, rad)
+    clearance_cap: float        # classic: cap of the dist term; both: range in which a mover matters
+    v_max: float                # m/s (Eq. 9's normalisation; the car's reach)
+    lookahead: float            # each rollout's local goal lies this far beyond its end's projection
+
+
+class Buffers(NamedTuple):
+    """Per-sample outputs, filled by :func:`_evaluate` (see :class:`DWAResult`)."""
+
+    traj: np.ndarray            # (n, steps, 5)
+    terms: np.ndarray           # (n, 4)
+    gap: np.ndarray             # (n,)
+    admissible: np.ndarray      # (n,) bool
+    scores: np.ndarray          # (n,)
+    ttc: np.ndarray             # (n,)
+
+
+# ---------------------------------------------------------------------------------------- cost terms
+@njit(cache=True)
+def speed_term(v_c: float, v_max: float) -> float:
+    """V = tanh(v_c / v_max) / tanh(1), the rollout's mean speed normalised so full speed scores 1
+    (Eq. 9)."""
+    return np.tanh(v_c / v_max) / _TANH1
+
+
+@njit(cache=True)
+def path_heading_term(theta_t: float, theta_p: float, theta_max: float) -> float:
+    """θ = 1 − |θ_t − θ_p| / θ_max clipped at 0: the rollout's final heading against the reference
+    path's tangent at its end's projection (Eq. 10)."""
+    return max(0.0, 1.0 - abs(_wrap(theta_t - theta_p)) / theta_max)
+
+
+@njit(cache=True)
+def goal_direction_term(theta_t: float, theta_g: float) -> float:
+    """A = 1 − |θ_t − θ_g| / π: the final heading against the bearing to the rollout's local goal
+    (Eq. 11; also Fox et al.'s heading term)."""
+    return 1.0 - abs(_wrap(theta_t - theta_g)) / np.pi
+
+
+@njit(cache=True)
+def safety_term(d_min: float, sigma_s: float) -> float:
+    """S = 1 − exp(−d_min² / 2σ_s²), 0 at contact: low near obstacles, as Eq. 12's text says."""
+    if d_min <= 0.0:
+        return 0.0
+    return 1.0 - np.exp(-d_min * d_min / (2.0 * sigma_s * sigma_s))
+
+
+@njit(cache=True)
+def _local_goal(path: np.ndarray, cum: np.ndarray, x: float, y: float, heading: float,
+                lookahead: float) -> tuple[float, float, float]:
+    """The local goal of a rollout ending at ``(x, y, heading)``: the path point ``lookahead`` m
+    beyond the end's projection (Eq. 11's θ_g aims there), and the path tangent θ_p at the
+    projection (Eq. 10)."""
+    s_end, tangent = _project(path, cum, x, y, heading)
+    gx, gy = _point_at(path, cum, s_end + lookahead)
+    return gx, gy, tangent
+
+
+@njit(cache=True)
+def _score_terms(sc: Scoring, end: np.ndarray, v_c: float, d_min: float, v_cmd: float, arrived: bool,
+                 path: np.ndarray, cum: np.ndarray, target: np.ndarray, terms: np.ndarray) -> None:
+    """Fill ``terms`` (4,) of one admissible rollout ending in pose ``end``: improved A, S, V, θ
+    (Eq. 11, 12, 9, 10); classic heading, dist, velocity, 0 (Fox et al.). A rollout that
+    ``arrived`` at the goal is aligned by definition."""
+    ex, ey, eth = end[0], end[1], end[2]
+    if sc.mode == MODE_IMPROVED:
+        gx, gy, tangent = _local_goal(path, cum, ex, ey, eth, sc.lookahead)
+        terms[0] = goal_direction_term(eth, np.arctan2(gy - ey, gx - ex))     # A, Eq. 11
+        terms[1] = safety_term(d_min, sc.sigma_s)                             # S, Eq. 12
+        terms[2] = speed_term(v_c, sc.v_max)                                  # V, Eq. 9
+        terms[3] = path_heading_term(eth, tangent, sc.theta_max)              # θ, Eq. 10
+        if arrived:
+            terms[0] = 1.0
+            terms[3] = 1.0
+    else:
+        if sc.lookahead > 0.0:      # the tracker's local goal of this rollout, as for Eq. 11
+            gx, gy, _ = _local_goal(path, cum, ex, ey, eth, sc.lookahead)
+        else:
+            gx, gy = target[0], target[1]
+        terms[0] = 1.0 if arrived else goal_direction_term(eth, np.arctan2(gy - ey, gx - ex))  # heading
+        terms[1] = min(max(d_min, 0.0), sc.clearance_cap)                                      # dist
+        terms[2] = v_cmd                                                                       # velocity
+        terms[3] = 0.0
+
+
+@njit(cache=True)
+def _choose(sc: Scoring, out: Buffers) -> int:
+    """Combine the terms into ``G`` and return the best admissible sample (-1 if none): Eq. 13's
+    ``G = α·A + μ·S + λ·V + η·θ`` (improved), or Fox et al.'s sum of terms each divided by its
+    maximum over the admissible samples (classic)."""
+    n = out.scores.shape[0]
+    norm = np.ones(4)
+    if sc.mode == MODE_CLASSIC:
+        for q in range(3):
+            mx = 0.0
+            for i in range(n):
+                if out.admissible[i] and out.terms[i, q] > mx:
+                    mx = out.terms[i, q]
+            norm[q] = mx if mx > 0.0 else 1.0
+    best = -1
+    best_score = -np.inf
+    for i in range(n):
+        if not out.admissible[i]:
+            continue
+        g = 0.0
+        for q in range(4):
+            g += sc.weights[q] * out.terms[i, q] / norm[q]
+        out.scores[i] = g
+        if g > best_score:
+            best_score = g
+            best = i
+    return best
+
+
+# ---------------------------------------------------------------------------------------- admissibility
+@njit(cache=True)
+def _relevant_movers(state: np.ndarray, ro: Rollouts, mv: MoverForecast, ad: Admissibility,
+                     sc: Scoring) -> np.ndarray:
+    """``relevant[k, m]``: mover disc ``m`` can come within ``clearance_cap`` of the car at step ``k``
+    (the car moves at most ``v_max·t`` from where it is), so far movers cost nothing in the rollouts."""
+    nm = mv.pos.shape[0]
+    nk = ro.steps + ro.tail_steps
+    reach = ro.disc_radius + np.abs(ro.disc_offsets).max() + ad.margin
     relevant = np.zeros((nk, nm), np.bool_)
     for m in range(nm):
         for k in range(nk):
-            t = (k + 1) * dt
-            qx = mpred[k, m, 0] if predict_movers else mpos[m, 0]
-            qy = mpred[k, m, 1] if predict_movers else mpos[m, 1]
+            t = (k + 1) * ro.dt
+            qx = mv.pred[k, m, 0] if mv.predicted else mv.pos[m, 0]
+            qy = mv.pred[k, m, 1] if mv.predicted else mv.pos[m, 1]
             d0 = np.hypot(qx - state[0], qy - state[1])
-            relevant[k, m] = d0 - mrad[m] - reach - mover_margin - mover_growth * t <= vmax * t + cap
+            relevant[k, m] = (d0 - mv.rad[m] - reach - ad.mover_margin - ad.mover_growth * t
+                              <= sc.v_max * t + sc.clearance_cap)
+    return relevant
+
+
+@njit(cache=True)
+def _roll_out(state: np.ndarray, v: float, delta: float, ro: Rollouts, st: StaticScene,
+              mv: MoverForecast, ad: Admissibility, relevant: np.ndarray, kappa: float,
+              cur: np.ndarray, budget: np.ndarray, dx_: np.ndarray, dy_: np.ndarray, dd_: np.ndarray,
+              traj: np.ndarray) -> tuple[bool, float, float, float, int]:
+    """Roll the command ``(v, δ)`` out from ``state`` for ``steps`` and then its braking tail, into
+    ``traj (steps, 5)`` (``cur`` ends as the last pose), checking the car's discs against the static
+    and the predicted moving obstacles at every instant.
+
+    Returns ``(ok, t_violation, d_min, v_sum, arrived)``: whether no disc came within ``margin`` of
+    an obstacle, the time of the first violation (``inf`` if none), the smallest gap and the sum of
+    speeds over the commanded steps, and the step at which the rollout reached the goal (``steps``
+    if it did not).
+    """
+    nd = ro.disc_offsets.shape[0]
+    nm = mv.pos.shape[0]
+    steps = ro.steps
+    use_field = st.field.shape[0] > 1
+    bound = ro.disc_radius + np.abs(ro.disc_offsets).max()
+    goal = ro.goal
+    cur[:] = state
+    ok = True
+    t_bad = np.inf
+    dmin = np.inf
+    vsum = 0.0
+    budget[:] = -1.0
+    arrived = steps
+    for k in range(steps + ro.tail_steps):
+        if goal[2] > 0.0 and np.hypot(cur[0] - goal[0], cur[1] - goal[1]) <= goal[2] and k > 0:
+            arrived = min(k, steps)
+            for q in range(k, steps):
+                traj[q, :] = cur
+            break
+        if k < steps:
+            step_state(cur, v, delta, ro.limits, ro.dt, cur)
+            traj[k, :] = cur
+            vsum += cur[3]
+        else:
+            if cur[3] == 0.0:
+                break
+            step_state(cur, 0.0, delta, ro.limits, ro.dt, cur)   # braking tail
+        t = (k + 1) * ro.dt
+        c = np.cos(cur[2])
+        s = np.sin(cur[2])
+        travel = abs(cur[3]) * ro.dt
+        grow = ad.mover_margin + ad.mover_growth * t
+        dmax = -np.inf
+        for j in range(nd):
+            px = cur[0] + ro.disc_offsets[j] * c
+            py = cur[1] + ro.disc_offsets[j] * s
+            dx_[j] = px
+            dy_[j] = py
+            # static gap; skipped while a rigorous lower bound keeps the disc beyond `far`
+            budget[j] -= travel * (1.0 + abs(ro.disc_offsets[j]) * kappa)
+            if budget[j] > 0.0:
+                dj = st.far + budget[j] - ro.disc_radius
+            else:
+                if use_field:
+                    val, low = field_distance(st.field, st.fres, px, py)
+                else:
+                    val, low = static_distance(st.blocked, st.res, st.clearance, px, py, st.near)
+                budget[j] = low - st.far
+                dj = val - ro.disc_radius
+            dd_[j] = dj
+            if dj > dmax:
+                dmax = dj
+        # moving obstacles at the same future instant t (constant velocity); the mover's extra
+        # margin `grow` widens with the prediction time (its future is uncertain) and the gap
+        # is reported net of it, so S sees it too. A mover that cannot come closer than the
+        # largest disc gap so far (tested against the car's bounding circle) is skipped.
+        for m in range(nm):
+            if not relevant[k, m]:
+                continue
+            if mv.predicted:
+                mx = mv.pred[k, m, 0]
+                my = mv.pred[k, m, 1]
+            else:
+                mx = mv.pos[m, 0]
+                my = mv.pos[m, 1]
+            grow_m = grow * mv.scale[m]
+            lim = dmax + mv.rad[m] + bound + grow_m
+            ex = mx - cur[0]
+            ey = my - cur[1]
+            if lim > 0.0 and ex * ex + ey * ey >= lim * lim:
+                continue
+            for j in range(nd):
+                qx = mx - dx_[j]
+                qy = my - dy_[j]
+                dm = np.sqrt(qx * qx + qy * qy) - mv.rad[m] - ro.disc_radius - grow_m
+                if dm < dd_[j]:
+                    dd_[j] = dm
+        for j in range(nd):
+            d = dd_[j]
+            if d < ad.margin and ok:
+                ok = False
+                t_bad = t
+            if k < steps and d < dmin:
+                dmin = d
+        if not ok:
+            break
+    return ok, t_bad, dmin, vsum, arrived
+
+
+@njit(cache=True)
+def _rest_violation(pose: np.ndarray, t0: float, ro: Rollouts, mv: MoverForecast, ad: Admissibility,
+                    rest_horizon: float) -> float:
+    """Resting safely where the braking tail ends (``pose`` at time ``t0``): the time at which a
+    predicted mover first comes within ``margin`` of the resting car within ``rest_horizon`` s
+    (closest approach of a constant-velocity mover to the resting discs), ``inf`` if none does."""
+    nk = ro.steps + ro.tail_steps
+    c = np.cos(pose[2])
+    s = np.sin(pose[2])
+    for j in range(ro.disc_offsets.shape[0]):
+        px = pose[0] + ro.disc_offsets[j] * c
+        py = pose[1] + ro.disc_offsets[j] * s
+        for m in range(mv.pos.shape[0]):
+            rx = mv.pred[nk - 1, m, 0] - px
+            ry = mv.pred[nk - 1, m, 1] - py
+            vx, vy = mv.vel[m, 0], mv.vel[m, 1]
+            vv = vx * vx + vy * vy
+            tau = 0.0 if vv <= 0.0 else min(max(-(rx * vx + ry * vy) / vv, 0.0), rest_horizon)
+            qx = rx + vx * tau
+            qy = ry + vy * tau
+            grow = (ad.mover_margin + ad.mover_growth * (t0 + tau)) * mv.scale[m]
+            if np.sqrt(qx * qx + qy * qy) - mv.rad[m] - ro.disc_radius - grow < ad.margin:
+                return t0 + tau
+    return np.inf
+
+
+# ---------------------------------------------------------------------------------------- the pass
+@njit(cache=True)
+def _evaluate(state: np.ndarray, commands: np.ndarray, path: np.ndarray, target: np.ndarray,
+              ro: Rollouts, st: StaticScene, mv: MoverForecast, ad: Admissibility, sc: Scoring,
+              out: Buffers) -> int:
+    """Roll out, check and score every command in one pass (see the module docstring); fills
+    ``out`` and returns the best admissible index or -1.
+
+    ``path`` is the stretch of the reference path ahead (θ_p of Eq. 10, the local goals of Eq. 11
+    and the stop line's arc length), ``target`` the classic DWA's fixed goal when its
+    ``lookahead`` is 0. A rollout that arrives at ``ro.goal`` is checked and scored only up to that
+    instant (the episode ends there). ``out.ttc`` is each rollout's first violation (``inf`` if
+    admissible).
+    """
+    n = commands.shape[0]
+    nd = ro.disc_offsets.shape[0]
+    nm = mv.pos.shape[0]
+    steps = ro.steps
+    rest_horizon = ad.rest_horizon if mv.predicted else 0.0
+    relevant = _relevant_movers(state, ro, mv, ad, sc)
     cur = np.empty(5)
     budget = np.empty(nd)
     dx_ = np.empty(nd)
     dy_ = np.empty(nd)
     dd_ = np.empty(nd)
-    bound = disc_radius + np.abs(disc_offsets).max()
     npath = path.shape[0]
     cum = np.zeros(npath)
     for p in range(1, npath):
         cum[p] = cum[p - 1] + np.hypot(path[p, 0] - path[p - 1, 0], path[p, 1] - path[p - 1, 1])
-    kappa = np.tan(limits[4]) / limits[0]
+    kappa = np.tan(ro.limits[4]) / ro.limits[0]
+    t_end = (steps + ro.tail_steps) * ro.dt
     for i in range(n):
-        cur[:] = state
-        ok = True
-        ttc[i] = np.inf
-        dmin = np.inf
-        vsum = 0.0
-        budget[:] = -1.0
-        arrived = steps
-        for k in range(steps + tail_steps):
-            if goal[2] > 0.0 and np.hypot(cur[0] - goal[0], cur[1] - goal[1]) <= goal[2] and k > 0:
-                arrived = min(k, steps)
-                for q in range(k, steps):
-                    traj[i, q, :] = cur
-                break
-            if k < steps:
-                step_state(cur, commands[i, 0], commands[i, 1], limits, dt, cur)
-                traj[i, k, :] = cur
-                vsum += cur[3]
-            else:
-                if cur[3] == 0.0:
-                    break
-                step_state(cur, 0.0, commands[i, 1], limits, dt, cur)   # braking tail
-            t = (k + 1) * dt
-            c = np.cos(cur[2])
-            s = np.sin(cur[2])
-            travel = abs(cur[3]) * dt
-            grow = mover_margin + mover_growth * t
-            dmax = -np.inf
-            for j in range(nd):
-                px = cur[0] + disc_offsets[j] * c
-                py = cur[1] + disc_offsets[j] * s
-                dx_[j] = px
-                dy_[j] = py
-                # static gap; skipped while a rigorous lower bound keeps the disc beyond `far`
-                budget[j] -= travel * (1.0 + abs(disc_offsets[j]) * kappa)
-                if budget[j] > 0.0:
-                    dj = far + budget[j] - disc_radius
-                else:
-                    if use_field:
-                        val, low = field_distance(field, fres, px, py)
-                    else:
-                        val, low = static_distance(blocked, res, clearance, px, py, near)
-                    budget[j] = low - far
-                    dj = val - disc_radius
-                dd_[j] = dj
-                if dj > dmax:
-                    dmax = dj
-            # moving obstacles at the same future instant t (constant velocity); the mover's extra
-            # margin `grow` widens with the prediction time (its future is uncertain) and the gap
-            # is reported net of it, so S sees it too. A mover that cannot come closer than the
-            # largest disc gap so far (tested against the car's bounding circle) is skipped.
-            for m in range(nm):
-                if not relevant[k, m]:
-                    continue
-                if predict_movers:
-                    mx = mpred[k, m, 0]
-                    my = mpred[k, m, 1]
-                else:
-                    mx = mpos[m, 0]
-                    my = mpos[m, 1]
-                grow_m = grow * mscale[m]
-                lim = dmax + mrad[m] + bound + grow_m
-                ex = mx - cur[0]
-                ey = my - cur[1]
-                if lim > 0.0 and ex * ex + ey * ey >= lim * lim:
-                    continue
-                for j in range(nd):
-                    qx = mx - dx_[j]
-                    qy = my - dy_[j]
-                    dm = np.sqrt(qx * qx + qy * qy) - mrad[m] - disc_radius - grow_m
-                    if dm < dd_[j]:
-                        dd_[j] = dm
-            for j in range(nd):
-                d = dd_[j]
-                if d < margin and ok:
-                    ok = False
-                    ttc[i] = t
-                if k < steps and d < dmin:
-                    dmin = d
-            if not ok:
-                break
-        # resting safely: where the braking tail ends, no predicted mover may reach the car within
-        # `rest_horizon` s (closest approach of a constant-velocity mover to the resting discs)
+        ok, t_bad, dmin, vsum, arrived = _roll_out(state, commands[i, 0], commands[i, 1], ro, st, mv, ad,
+                                                   relevant, kappa, cur, budget, dx_, dy_, dd_,
+                                                   out.traj[i])
         if ok and rest_horizon > 0.0 and nm > 0 and arrived == steps:
-            t0 = (steps + tail_steps) * dt
-            c = np.cos(cur[2])
-            s = np.sin(cur[2])
-            for j in range(nd):
-                px = cur[0] + disc_offsets[j] * c
-                py = cur[1] + disc_offsets[j] * s
-                for m in range(nm):
-                    rx = mpred[nk - 1, m, 0] - px
-                    ry = mpred[nk - 1, m, 1] - py
-                    vv = mvel[m, 0] * mvel[m, 0] + mvel[m, 1] * mvel[m, 1]
-                    tau = 0.0 if vv <= 0.0 else min(max(-(rx * mvel[m, 0] + ry * mvel[m, 1]) / vv, 0.0),
-                                                    rest_horizon)
-                    qx = rx + mvel[m, 0] * tau
-                    qy = ry + mvel[m, 1] * tau
-                    grow = (mover_margin + mover_growth * (t0 + tau)) * mscale[m]
-                    if np.sqrt(qx * qx + qy * qy) - mrad[m] - disc_radius - grow < margin:
-                        if ok:
-                            ok = False
-                            ttc[i] = t0 + tau
+            t_bad = _rest_violation(cur, t_end, ro, mv, ad, rest_horizon)
+            ok = t_bad == np.inf
         # stop line: the car must come to rest (end of the braking tail) before arc length s_stop
-        if ok and s_stop >= 0.0:
+        if ok and ad.s_stop >= 0.0:
             s_fin, _ = _project(path, cum, cur[0], cur[1], cur[2])
-            if s_fin > s_stop:
+            if s_fin > ad.s_stop:
                 ok = False
-                ttc[i] = (steps + tail_steps) * dt
-        admissible[i] = ok
-        gap[i] = dmin
+                t_bad = t_end
+        out.ttc[i] = t_bad
+        out.admissible[i] = ok
+        out.gap[i] = dmin
         if not ok:
-            scores[i] = -np.inf
+            out.scores[i] = -np.inf
             for q in range(4):
-                terms[i, q] = 0.0
+                out.terms[i, q] = 0.0
             continue
-        ex = traj[i, steps - 1, 0]
-        ey = traj[i, steps - 1, 1]
-        eth = traj[i, steps - 1, 2]
-        if mode == MODE_IMPROVED:
-            v_c = vsum / arrived
-            v_term = np.tanh(v_c / vmax) / _TANH1                  # Eq. 9
-            s_term = 1.0 - np.exp(-dmin * dmin / (2.0 * sigma_s * sigma_s))   # Eq. 12
-            if dmin <= 0.0:
-                s_term = 0.0
-            # the rollout's end projected onto the reference path: θ_p is the path's tangent there
-            # (Eq. 10) and the local goal lies `lookahead` further along the path (Eq. 11)
-            s_end, tang = _project(path, cum, ex, ey, eth)
-            gx, gy = _point_at(path, cum, s_end + lookahead)
-            bearing = np.arctan2(gy - ey, gx - ex)
-            a_term = 1.0 - abs(_wrap(eth - bearing)) / np.pi          # Eq. 11
-            th_term = max(0.0, 1.0 - abs(_wrap(eth - tang)) / theta_max)     # Eq. 10
-            if arrived < steps:     # reached the goal: perfectly aligned by definition
-                a_term = 1.0
-                th_term = 1.0
-            terms[i, 0] = a_term
-            terms[i, 1] = s_term
-            terms[i, 2] = v_term
-            terms[i, 3] = th_term
-        else:
-            if lookahead > 0.0:
-                # the tracker's local goal of this rollout: `lookahead` beyond its end's projection
-                s_end, _ = _project(path, cum, ex, ey, eth)
-                gx, gy = _point_at(path, cum, s_end + lookahead)
-            else:
-                gx, gy = target[0], target[1]
-            bearing = np.arctan2(gy - ey, gx - ex)
-            terms[i, 0] = 1.0 - abs(_wrap(eth - bearing)) / np.pi    # Fox's heading
-            if arrived < steps:
-                terms[i, 0] = 1.0
-            terms[i, 1] = min(max(dmin, 0.0), cap)
-            terms[i, 2] = commands[i, 0]
-            terms[i, 3] = 0.0
-    # combine: Eq. 13 (improved) or Fox's normalised sum (classic)
-    norm = np.ones(4)
-    if mode == MODE_CLASSIC:
-        for q in range(3):
-            mx = 0.0
-            for i in range(n):
-                if admissible[i] and terms[i, q] > mx:
-                    mx = terms[i, q]
-            norm[q] = mx if mx > 0.0 else 1.0
-    best = -1
-    best_score = -np.inf
-    for i in range(n):
-        if not admissible[i]:
-            continue
-        g = 0.0
-        for q in range(4):
-            g += weights[q] * terms[i, q] / norm[q]
-        scores[i] = g
-        if g > best_score:
-            best_score = g
-            best = i
-    return best
+        _score_terms(sc, out.traj[i, steps - 1], vsum / arrived, dmin, commands[i, 0], arrived < steps,
+                     path, cum, target, out.terms[i])
+    return _choose(sc, out)
 
 
 # ---------------------------------------------------------------------------------------- helpers
@@ -668,167 +796,20 @@ def ego_discs(vehicle: VehicleParams, n: int) -> tuple[np.ndarray, float]:
     return offsets.astype(np.float64), float(np.hypot(seg, hw))
 
 
-def mover_discs(movers: MovingObstacles | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Cover each mover by discs: ``(positions (K, 2), velocities (K, 2), radii (K,))``.
-
-    A mover with a rectangular footprint (``half_extents`` > 0) gets ``ceil(1.5·hl / hw)`` (≤ 4) discs along
-    its heading, each of radius ``hypot(hl / k, hw)``; otherwise one disc of its radius.
-    """
-    if movers is None or len(movers) == 0:
-        return np.empty((0, 2)), np.empty((0, 2)), np.empty(0)
-    if (_DISC_CACHE and _DISC_CACHE[0] is movers and np.array_equal(_DISC_CACHE[1], movers.positions)
-            and np.array_equal(_DISC_CACHE[2], movers.velocities)):
-        return _DISC_CACHE[3]            # the same, unchanged snapshot again in this control step
-    out = _mover_discs(movers)
-    _DISC_CACHE[:] = [movers, movers.positions.copy(), movers.velocities.copy(), out]
-    return out
-
-
-#: the last snapshot covered by :func:`mover_discs`, its positions/velocities, and its discs
-_DISC_CACHE: list = []
-
-
-def _disc_layout(movers: MovingObstacles) -> tuple[np.ndarray, np.ndarray]:
-    """The mover index of each disc of :func:`mover_discs` and its offset along the mover's heading."""
-    hl = movers.half_extents[:, 0]
-    hw = movers.half_extents[:, 1]
-    rect = (hl > 0) & (hw > 0)
-    if not rect.any():
-        return np.arange(len(movers)), np.zeros(len(movers))
-    counts = np.where(rect, np.ceil(np.where(rect, 1.5 * hl / np.maximum(hw, 1e-9), 1.0)), 1).astype(np.int64)
-    counts = np.minimum(counts, 4)
-    idx = np.repeat(np.arange(len(movers)), counts)
-    j = np.concatenate([np.arange(c) for c in counts])
-    k = counts[idx].astype(np.float64)
-    seg = np.where(rect[idx], hl[idx] / k, 0.0)
-    return idx, np.where(rect[idx], -hl[idx] + seg * (2 * j + 1), 0.0)
-
-
-def yielding_in_way(movers: MovingObstacles, ego: np.ndarray,
-                    ego_half: tuple[float, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The env's yielding rule, mirrored: ``(in_way (M,) bool, along (M,) m, end_ahead (M, 2))``.
-
-    A mover that yields (``movers.yields``) brakes for the car when the car's rectangle (``ego``
-    state, half length and width ``ego_half``) projected on the mover's heading lies ahead of it and
-    overlaps its path laterally; ``along`` is the free distance to that projection and ``end_ahead``
-    the end of its patrol line it is heading to (NaN without a line).
-    """
-    speed = np.hypot(*movers.velocities.T)
-    vx, vy = movers.velocities.T
-    head = np.where(speed > 1e-9, np.arctan2(vy, vx), movers.headings)
-    h = np.stack([np.cos(head), np.sin(head)], axis=1)
-    rel = np.asarray(ego[:2], dtype=np.float64) - movers.positions
-    along = np.sum(rel * h, axis=1)
-    lateral = np.abs(h[:, 0] * rel[:, 1] - h[:, 1] * rel[:, 0])
-    c = np.abs(np.cos(ego[2] - head))
-    sn = np.abs(np.sin(ego[2] - head))
-    e_lon = ego_half[0] * c + ego_half[1] * sn
-    e_lat = ego_half[0] * sn + ego_half[1] * c
-    rect = (movers.half_extents[:, 0] > 0) & (movers.half_extents[:, 1] > 0)
-    hl = np.where(rect, movers.half_extents[:, 0], movers.radii)
-    hw = np.where(rect, movers.half_extents[:, 1], movers.radii)
-    in_way = movers.yields & (along > 0.0) & (lateral < hw + e_lat)
-    ends = movers.patrol_ends
-    a, b = ends[:, 0:2], ends[:, 2:4]
-    end_ahead = np.where((np.sum((b - a) * h, axis=1) >= 0.0)[:, None], b, a)
-    return in_way, along - hl - e_lon, end_ahead
-
-
-def yield_stop_times(movers: MovingObstacles | None, ego: np.ndarray | None,
-                     ego_half: tuple[float, float], gap: float) -> np.ndarray:
-    """When each mover that yields to the car is predicted to stand still: ``(M,)`` seconds, ``inf``
-    for movers that do not yield, stand already or have the car out of their way
-    (:func:`yielding_in_way`); it stops ``gap`` m before the car. A patrolling mover that reaches its
-    line's end first turns back instead (and is not stopped).
-    """
-    if movers is None or len(movers) == 0 or ego is None or not movers.yields.any():
-        return np.full(0 if movers is None else len(movers), np.inf)
-    in_way, free, end_ahead = yielding_in_way(movers, ego, ego_half)
-    speed = np.hypot(*movers.velocities.T)
-    in_way &= speed > 1e-9
-    travel = np.maximum(free - gap, 0.0)                          # to where it stands still
-    patrol = np.all(np.isfinite(movers.patrol_ends), axis=1)
-    if patrol.any():                                              # a line's end comes first: it turns
-        vel = movers.velocities / np.maximum(speed, 1e-9)[:, None]
-        to_end = np.sum((end_ahead - movers.positions) * vel, axis=1)
-        in_way &= ~(patrol & (to_end < travel))
-    return np.where(in_way, travel / np.maximum(speed, 1e-9), np.inf)
-
-
-def predict_discs(movers: MovingObstacles | None, pos: np.ndarray, vel: np.ndarray,
-                  times: np.ndarray, stop_times: np.ndarray | None = None) -> np.ndarray:
-    """Predicted positions ``(len(times), K, 2)`` of the discs ``pos``/``vel`` of :func:`mover_discs`.
-
-    Constant velocity, except that a mover with a known patrol line (``movers.patrol_ends``) turns
-    back at the line's ends: its centre's arc length along the line is folded into ``[0, L]`` (a
-    reflection, period ``2L``) and its discs follow the reversed heading; and a mover with a finite
-    ``stop_times`` entry (``(M,)`` s, from :func:`yield_stop_times`: it yields to the car) stands
-    still from then on.
-    """
-    t = np.asarray(times, dtype=np.float64).reshape(-1, 1, 1)
-    if movers is None or len(movers) == 0 or len(pos) == 0:
-        return pos[None] + vel[None] * t
-    idx, off = _disc_layout(movers)
-    if stop_times is not None and np.isfinite(stop_times).any():
-        t = np.minimum(t, np.asarray(stop_times, dtype=np.float64)[idx][None, :, None])    # (T, K, 1)
-    pred = pos[None] + vel[None] * t
-    ends = movers.patrol_ends
-    patrol = np.all(np.isfinite(ends), axis=1)[idx]
-    if not patrol.any():
-        return pred
-    tp = np.broadcast_to(t, (t.shape[0], len(pos), 1))[:, patrol, 0]                        # (T, P)
-    e = ends[idx[patrol]]
-    a, b = e[:, 0:2], e[:, 2:4]
-    length = np.hypot(*(b - a).T)
-    ok = length > 1e-9
-    u = (b - a) / np.maximum(length, 1e-9)[:, None]
-    head = movers.headings[idx[patrol]]
-    h = np.stack([np.cos(head), np.sin(head)], axis=1)
-    o = off[patrol]
-    centre = pos[patrol] - o[:, None] * h
-    rel = centre - a
-    s0 = np.sum(rel * u, axis=1)
-    lateral = rel - s0[:, None] * u
-    vs = np.sum(vel[patrol] * u, axis=1)
-    L = np.maximum(length, 1e-9)
-    s = np.mod(s0[None] + vs[None] * tp, 2.0 * L[None])       # (T, P)
-    back = s > L[None]
-    s_f = np.where(back, 2.0 * L[None] - s, s)
-    # heading along the line at time t: the current one, reversed after every odd number of turns
-    hs = np.sign(np.sum(h * u, axis=1))
-    dirn = np.where(vs != 0.0, np.sign(vs), hs)[None] * np.where(back, -1.0, 1.0)
-    moving = (vs != 0.0)[None]
-    dirn = np.where(moving, dirn, hs[None])
-    disc = (a[None] + s_f[..., None] * u[None] + lateral[None]
-            + o[None, :, None] * dirn[..., None] * u[None])
-    refl = np.where((ok & (vs != 0.0))[None, :, None], disc, pred[:, patrol])
-    pred[:, patrol] = refl
-    return pred
-
-
-def _mover_discs(movers: MovingObstacles) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    hl = movers.half_extents[:, 0]
-    hw = movers.half_extents[:, 1]
-    rect = (hl > 0) & (hw > 0)
-    if not rect.any():
-        return movers.positions, movers.velocities, movers.radii
-    idx, off = _disc_layout(movers)
-    k = np.bincount(idx, minlength=len(movers))[idx].astype(np.float64)
-    seg = np.where(rect[idx], hl[idx] / k, 0.0)
-    head = movers.headings[idx]
-    pos = movers.positions[idx] + off[:, None] * np.stack([np.cos(head), np.sin(head)], axis=1)
-    rad = np.where(rect[idx], np.hypot(seg, hw[idx]), movers.radii[idx])
-    return pos, movers.velocities[idx], rad
-
 
 class _DWABase:
     """Shared machinery: window sampling, the compiled rollout pass, braking fallback."""
 
     mode: int = MODE_IMPROVED
+    config_type: type[DWAConfig] = DWAConfig
 
     def __init__(self, vehicle: VehicleParams | None = None, config: DWAConfig | None = None) -> None:
+        if config is not None and not isinstance(config, self.config_type):
+            want = self.config_type.__name__
+            raise ValueError(f"{type(self).__name__} needs {'an' if want[0] in 'AEIOU' else 'a'} {want}, "
+                             f"got {type(config).__name__}")
         self.vehicle = vehicle or VehicleParams()
-        self.config = config or self._default_config()
+        self.config = config or self.config_type()
         self._limits = self.vehicle.as_array()
         self._offsets, self._disc_radius = ego_discs(self.vehicle, self.config.n_ego_discs)
         steps_to_stop = self.vehicle.max_speed / (self.vehicle.max_accel * self.config.dt)
@@ -841,10 +822,6 @@ class _DWABase:
         self._adm = np.empty(n, np.bool_)
         self._scores = np.empty(n)
         self._ttc = np.empty(n)
-
-    @staticmethod
-    def _default_config() -> DWAConfig:
-        raise NotImplementedError
 
     @property
     def n_samples(self) -> int:
@@ -872,7 +849,20 @@ class _DWABase:
     def _stop_speed(self) -> float:
         return min(max(self.vehicle.min_speed, 0.0), self.vehicle.max_speed)
 
-    def _weights_params(self, density: float) -> tuple[np.ndarray, np.ndarray, bool]:
+    @property
+    def _predicts(self) -> bool:
+        """Whether the movers are predicted (else seen frozen where they are now)."""
+        raise NotImplementedError
+
+    def _near_far(self) -> tuple[float, float]:
+        """Disc-centre distances below which static distances are exact, and beyond which they need
+        no look-up (:class:`StaticScene`)."""
+        raise NotImplementedError
+
+    def _admissibility(self, s_stop: float) -> Admissibility:
+        raise NotImplementedError
+
+    def _scoring(self, density: float) -> Scoring:
         raise NotImplementedError
 
     def control(self, state: np.ndarray, grid: GridMap, target: np.ndarray,
@@ -895,55 +885,33 @@ class _DWABase:
         if path is None or len(path) < 2:
             path = np.stack([state[:2], target])
         path = np.ascontiguousarray(path, dtype=np.float64).reshape(-1, 2)
-        mpos, mvel, mrad = mover_discs(movers)
+        times = self.config.dt * np.arange(1, self.config.steps + self._tail + 1)
+        half = (0.5 * self.vehicle.length, 0.5 * self.vehicle.width)
+        mv = forecast(movers, state, half, times, float(getattr(self.config, "yield_gap", 0.4)),
+                      self._predicts)
         density = local_density(grid.blocked, grid.resolution, state[0], state[1],
-                                getattr(self.config, "density_radius", 2.0), mpos, mrad)
-        weights, params, predict = self._weights_params(density)
-        params = np.append(params, -1.0 if stop_at is None else max(float(stop_at), 0.0))
-        if not predict:
-            mvel = np.zeros_like(mvel)
-        nk = self.config.steps + self._tail
-        times = self.config.dt * np.arange(1, nk + 1)
-        stops = None
-        if predict and movers is not None and len(movers) and movers.yields.any():
-            stops = yield_stop_times(movers, state, (0.5 * self.vehicle.length, 0.5 * self.vehicle.width),
-                                     float(getattr(self.config, "yield_gap", 0.4)))
-        mpred = np.ascontiguousarray(predict_discs(movers, mpos, mvel, times, stops) if predict
-                                     else np.broadcast_to(mpos, (nk,) + mpos.shape))
-        mscale = np.ones(len(mpos))
-        if stops is not None:
-            disc_mover = _disc_layout(movers)[0]        # the mover of each disc
-            # a yielding mover standing with the car in its way stays put while the car is there:
-            # the static safety margin is enough (the mover's own margin would freeze a car that is
-            # already inside it — boxed in by discs that wait for it)
-            half = (0.5 * self.vehicle.length, 0.5 * self.vehicle.width)
-            waiting = yielding_in_way(movers, state, half)[0] & (np.hypot(*movers.velocities.T) < 0.05)
-            mscale = np.where(waiting[disc_mover], 0.0, 1.0)
-            if np.isfinite(stops).any():
-                # the rest check extrapolates from the last predicted instant: a yielding mover
-                # stands there
-                mvel = np.where(np.isfinite(stops)[disc_mover][:, None], 0.0, mvel)
+                                getattr(self.config, "density_radius", 2.0), mv.pos, mv.rad)
         goal3 = np.zeros(3)
         if goal is not None and goal_radius > 0:
             goal3[:2] = np.asarray(goal, dtype=np.float64).reshape(2)
             goal3[2] = goal_radius
-        commands = self.window(state)
+        ro = Rollouts(self.config.steps, self._tail, float(self.config.dt), self._limits, self._offsets,
+                      self._disc_radius, goal3)
         field, fres = distance_field(grid)
-        best = _evaluate(state, commands, self.config.steps, self._tail, self._limits, self.config.dt,
-                         grid.blocked, float(grid.resolution), grid.clearance, field, fres, self._offsets,
-                         self._disc_radius, float(self.config.safety_margin),
-                         np.ascontiguousarray(mpos), np.ascontiguousarray(mvel),
-                         np.ascontiguousarray(mrad), mscale, mpred, predict, path, target, goal3, weights,
-                         params,
-                         self.mode, self._traj, self._terms, self._gap, self._adm, self._scores,
-                         self._ttc)
+        near, far = self._near_far()
+        st = StaticScene(grid.blocked, float(grid.resolution), grid.clearance, field, float(fres), near, far)
+        ad = self._admissibility(-1.0 if stop_at is None else max(float(stop_at), 0.0))
+        sc = self._scoring(density)
+        commands = self.window(state)
+        out = Buffers(self._traj, self._terms, self._gap, self._adm, self._scores, self._ttc)
+        best = _evaluate(state, commands, path, target, ro, st, mv, ad, sc, out)
         chosen = best
         if best < 0:
             chosen = self._fallback()
         command = (float(commands[chosen, 0]), float(commands[chosen, 1]))
         return DWAResult(command, int(best), commands, self._traj.copy(), self._adm.copy(),
                          self._scores.copy(), self._terms.copy(), self._gap.copy(), float(density),
-                         weights, self._ttc.copy(), int(chosen))
+                         sc.weights, self._ttc.copy(), int(chosen))
 
     def _fallback(self) -> int:
         """Nothing admissible: brake and wait (the braking sample, index ``-1``) — unless a mover is
@@ -963,24 +931,29 @@ class ImprovedDWA(_DWABase):
 
     mode = MODE_IMPROVED
     config: ImprovedDWAConfig
+    config_type = ImprovedDWAConfig
 
-    @staticmethod
-    def _default_config() -> ImprovedDWAConfig:
-        return ImprovedDWAConfig()
+    @property
+    def _predicts(self) -> bool:
+        return bool(self.config.predict_movers)
 
-    def __init__(self, vehicle: VehicleParams | None = None, config: ImprovedDWAConfig | None = None):
-        if config is not None and not isinstance(config, ImprovedDWAConfig):
-            raise ValueError(f"ImprovedDWA needs an ImprovedDWAConfig, got {type(config).__name__}")
-        super().__init__(vehicle, config)
-
-    def _weights_params(self, density: float) -> tuple[np.ndarray, np.ndarray, bool]:
+    def _near_far(self) -> tuple[float, float]:
         cfg = self.config
         near = self._disc_radius + cfg.safety_margin + max(0.25, cfg.sigma_s)    # exact below
         far = max(near, self._disc_radius + 4.0 * cfg.sigma_s)    # S(4σ) > 0.9996: saturated
-        params = np.array([cfg.sigma_s, cfg.theta_max, 3.0 * cfg.sigma_s, self.vehicle.max_speed, near,
-                           far, cfg.lookahead, cfg.mover_margin, cfg.mover_margin_growth,
-                           cfg.rest_horizon])
-        return cfg.effective_weights(density), params, cfg.predict_movers
+        return float(near), float(far)
+
+    def _admissibility(self, s_stop: float) -> Admissibility:
+        cfg = self.config
+        return Admissibility(margin=float(cfg.safety_margin), mover_margin=float(cfg.mover_margin),
+                             mover_growth=float(cfg.mover_margin_growth),
+                             rest_horizon=float(cfg.rest_horizon), s_stop=s_stop)
+
+    def _scoring(self, density: float) -> Scoring:
+        cfg = self.config
+        return Scoring(mode=MODE_IMPROVED, weights=cfg.effective_weights(density), sigma_s=float(cfg.sigma_s),
+                       theta_max=float(cfg.theta_max), clearance_cap=3.0 * float(cfg.sigma_s),
+                       v_max=float(self.vehicle.max_speed), lookahead=float(cfg.lookahead))
 
 
 class ClassicDWA(_DWABase):
@@ -989,15 +962,7 @@ class ClassicDWA(_DWABase):
 
     mode = MODE_CLASSIC
     config: ClassicDWAConfig
-
-    @staticmethod
-    def _default_config() -> ClassicDWAConfig:
-        return ClassicDWAConfig()
-
-    def __init__(self, vehicle: VehicleParams | None = None, config: ClassicDWAConfig | None = None):
-        if config is not None and not isinstance(config, ClassicDWAConfig):
-            raise ValueError(f"ClassicDWA needs a ClassicDWAConfig, got {type(config).__name__}")
-        super().__init__(vehicle, config)
+    config_type = ClassicDWAConfig
 
     def control(self, state, grid, target, path=None, movers=None, goal=None,  # noqa: D102
                 goal_radius=0.0, stop_at=None) -> DWAResult:
@@ -1005,11 +970,24 @@ class ClassicDWA(_DWABase):
             movers = None
         return super().control(state, grid, target, path, movers, goal, goal_radius, stop_at)
 
-    def _weights_params(self, density: float) -> tuple[np.ndarray, np.ndarray, bool]:
+    @property
+    def _predicts(self) -> bool:
+        return False
+
+    def _near_far(self) -> tuple[float, float]:
         cfg = self.config
         near = self._disc_radius + cfg.safety_margin + 0.25
         far = max(near, self._disc_radius + cfg.clearance_cap)    # dist term capped there
-        params = np.array([1.0, 1.0, cfg.clearance_cap, self.vehicle.max_speed, near, far, cfg.lookahead,
-                           cfg.mover_margin, 0.0, 0.0])
+        return float(near), float(far)
+
+    def _admissibility(self, s_stop: float) -> Admissibility:
+        cfg = self.config
+        return Admissibility(margin=float(cfg.safety_margin), mover_margin=float(cfg.mover_margin),
+                             mover_growth=0.0, rest_horizon=0.0, s_stop=s_stop)
+
+    def _scoring(self, density: float) -> Scoring:
+        cfg = self.config
         weights = np.array([cfg.heading_weight, cfg.clearance_weight, cfg.velocity_weight, 0.0])
-        return weights, params, False
+        return Scoring(mode=MODE_CLASSIC, weights=weights, sigma_s=1.0, theta_max=1.0,
+                       clearance_cap=float(cfg.clearance_cap), v_max=float(self.vehicle.max_speed),
+                       lookahead=float(cfg.lookahead))

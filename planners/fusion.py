@@ -51,17 +51,10 @@ import numpy as np
 from numba import njit
 
 from planners.api import METHODS, plan
-from planners.dwa import (
-    ClassicDWA,
-    DWAResult,
-    ImprovedDWA,
-    _disc_layout,
-    _DWABase,
-    mover_discs,
-    yielding_in_way,
-)
+from planners.dwa import ClassicDWA, DWAResult, ImprovedDWA, _DWABase
 from planners.grid import GridMap
 from planners.obstacles import MovingObstacles
+from planners.prediction import disc_layout, mover_discs, yielding_in_way
 from planners.vehicle import VehicleParams
 
 
@@ -601,7 +594,7 @@ class BJADWAPlanner:
         pos, vel, rad = mover_discs(movers)
         if len(pos) and movers.yields.any():
             # a mover that yields stops for the car in its way: no gap to wait for
-            keep = ~movers.yields[_disc_layout(movers)[0]]
+            keep = ~movers.yields[disc_layout(movers)[0]]
             pos, vel, rad = pos[keep], vel[keep], rad[keep]
         if len(pos) == 0:
             return None

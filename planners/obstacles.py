@@ -4,7 +4,7 @@ The env's ``unwrapped.movers`` returns this type, and the DWA predicts each obst
 future instants as its own rollouts: ``p(t) = p₀ + v·t`` — except a mover with a known patrol line
 (``patrol_ends``), which the DWA predicts to turn back at the line's ends, and a mover that yields to
 the ego (``yields``), which it predicts to stop in front of the car when the car stands in its path
-(``planners.dwa.predict_discs``).
+(``planners.prediction.predict_discs``).
 """
 
 from __future__ import annotations

@@ -12,13 +12,15 @@ from planners.collision import rect_disc_gap, rect_hits_static
 from planners.dwa import (
     ClassicDWAConfig,
     ImprovedDWAConfig,
+    goal_direction_term,
     local_density,
-    mover_discs,
-    predict_discs,
+    path_heading_term,
+    safety_term,
+    speed_term,
     static_distance,
-    yield_stop_times,
 )
 from planners.grid import GridMap
+from planners.prediction import mover_discs, predict_discs, yield_stop_times
 
 VEH = VehicleParams()
 
@@ -140,6 +142,34 @@ def test_safety_term_falls_near_obstacles():
     toward = res.commands[:-1, 1] > 0.2            # turning towards +y, the wall
     away = res.commands[:-1, 1] < -0.2
     assert res.terms[:-1][ok & toward, 1].mean() < res.terms[:-1][ok & away, 1].mean()
+
+
+def test_cost_terms_are_the_papers_formulas():
+    """The compiled terms V, θ, A, S (Eq. 9-12) at the points where their formulas are known, and the
+    terms of a scored rollout equal them evaluated on its end pose."""
+    vmax = VEH.max_speed
+    assert speed_term(vmax, vmax) == pytest.approx(1.0) and speed_term(0.0, vmax) == 0.0
+    assert speed_term(0.5 * vmax, vmax) == pytest.approx(math.tanh(0.5) / math.tanh(1.0))
+    assert path_heading_term(0.3, 0.3, 1.0) == 1.0 and path_heading_term(1.5, 0.0, 1.0) == 0.0
+    assert path_heading_term(0.25, 0.0, 1.0) == pytest.approx(0.75)
+    assert goal_direction_term(0.0, math.pi) == pytest.approx(0.0)
+    assert goal_direction_term(3.0, -3.0) == pytest.approx(1.0 - (2 * math.pi - 6.0) / math.pi)  # wrapped
+    assert safety_term(0.0, 0.3) == 0.0 and safety_term(-0.1, 0.3) == 0.0
+    assert safety_term(0.3, 0.3) == pytest.approx(1.0 - math.exp(-0.5))
+    grid = open_grid()
+    dwa = ImprovedDWA(VEH)
+    state = np.array([3.0, 10.0, 0.1, 0.5, 0.0])
+    path = np.array([[3.0, 10.0], [18.0, 10.0]])
+    res = dwa.control(state, grid, path[-1], path)
+    k = res.best
+    end = res.trajectories[k, -1]
+    goal_x = 3.0 + max(end[0] - 3.0, 0.0) + dwa.config.lookahead          # Eq. 11's local goal
+    a, s, v, th = res.terms[k]
+    assert a == pytest.approx(goal_direction_term(end[2], math.atan2(10.0 - end[1], goal_x - end[0])))
+    assert th == pytest.approx(path_heading_term(end[2], 0.0, dwa.config.theta_max))
+    assert v == pytest.approx(speed_term(res.trajectories[k, :, 3].mean(), vmax))
+    assert s == pytest.approx(safety_term(res.clearance[k], dwa.config.sigma_s))
+    assert res.scores[k] == pytest.approx(res.weights @ res.terms[k])          # Eq. 13
 
 
 def test_density_shifts_weight_from_speed_to_safety():

@@ -22,8 +22,8 @@ import bjadwa_env  # noqa: F401
 from agents import ExpertPolicy
 from agents.evaluation import run_episode
 from planners import BJADWAPlanner, FusionConfig, GridMap, MovingObstacles, VehicleParams
-from planners.dwa import yielding_in_way
 from planners.fusion import FusionStep
+from planners.prediction import yielding_in_way
 from planners.vehicle import step_state
 
 OPEN = GridMap(np.zeros((40, 48), bool), 0.5)           # 24 m x 20 m, nothing in it
@@ -145,7 +145,7 @@ def test_no_recovery_without_a_reverse_gear():
 
 class YieldingPatrol:
     """A disc patrolling the middle line of a corridor that yields to the car: it stands while the
-    car is in its way within 1.5 m ahead (the env's rule, :func:`planners.dwa.yielding_in_way`),
+    car is in its way within 1.5 m ahead (the env's rule, :func:`planners.prediction.yielding_in_way`),
     else drives on, turning back at the ends of its line."""
 
     ends = np.array([3.0, 1.5, 16.0, 1.5])
