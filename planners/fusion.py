@@ -55,6 +55,7 @@ from planners.dwa import ClassicDWA, DWAResult, ImprovedDWA, _DWABase
 from planners.grid import GridMap
 from planners.obstacles import MovingObstacles
 from planners.prediction import disc_layout, mover_discs, yielding_in_way
+from planners.smoothing import relax_path, resample_polyline
 from planners.vehicle import VehicleParams
 
 
@@ -68,7 +69,8 @@ class FusionConfig:
     (``horizon × max_speed``) along the path; ``replan_deviation`` (m); ``blocked_timeout`` (s);
     ``blocker_range`` (m): movers this close to the car are marked when replanning around a blocker;
     ``goal_tolerance`` (m): the car stops within this distance of the goal; ``relax_clearance`` (m):
-    the reference path is relaxed away from obstacles closer than this (:func:`relax_path`; 0 = off).
+    the reference path is relaxed away from obstacles closer than this (the elastic band,
+    ``planners.smoothing.relax_path``; 0 = off).
 
     Gap acceptance (``conflict_check``): the path ahead (``conflict_distance`` m) is checked against
     the movers' constant-velocity predictions (``conflict_horizon`` s): a path point is in conflict
@@ -186,79 +188,6 @@ class FusionStep:
 
 
 @njit(cache=True)
-def _bilinear(arr: np.ndarray, res: float, x: float, y: float) -> float:
-    h, w = arr.shape
-    fx = min(max(x / res - 0.5, 0.0), w - 1.0)
-    fy = min(max(y / res - 0.5, 0.0), h - 1.0)
-    ix = min(int(fx), max(w - 2, 0))
-    iy = min(int(fy), max(h - 2, 0))
-    jx = min(ix + 1, w - 1)
-    jy = min(iy + 1, h - 1)
-    ux = fx - ix
-    uy = fy - iy
-    return ((1 - uy) * ((1 - ux) * arr[iy, ix] + ux * arr[iy, jx])
-            + uy * ((1 - ux) * arr[jy, ix] + ux * arr[jy, jx]))
-
-
-@njit(cache=True)
-def _field_at(field: np.ndarray, res: float, x: float, y: float) -> float:
-    """Obstacle distance at ``(x, y)``: the interpolated field, but never more than the distance to
-    the map's border (negative outside), so no point is ever pushed off the map."""
-    h, w = field.shape
-    border = min(min(x, w * res - x), min(y, h * res - y))
-    return min(_bilinear(field, res, x, y), border)
-
-
-@njit(cache=True)
-def _relax(pts: np.ndarray, field: np.ndarray, gx: np.ndarray, gy: np.ndarray, res: float,
-           clearance: float, iterations: int, push: float, smooth: float, max_step: float) -> None:
-    n = pts.shape[0]
-    new = pts.copy()
-    for _ in range(iterations):
-        for i in range(1, n - 1):
-            x, y = pts[i, 0], pts[i, 1]
-            d = _field_at(field, res, x, y)
-            ax = _bilinear(gx, res, x, y)
-            ay = _bilinear(gy, res, x, y)
-            norm = max(np.hypot(ax, ay), 1e-9)
-            deficit = min(max(clearance - d, 0.0), clearance)
-            sx = push * deficit * ax / norm + smooth * (pts[i - 1, 0] + pts[i + 1, 0] - 2.0 * x)
-            sy = push * deficit * ay / norm + smooth * (pts[i - 1, 1] + pts[i + 1, 1] - 2.0 * y)
-            step = np.hypot(sx, sy)
-            if step > max_step:            # small moves: points never overtake their neighbours
-                sx *= max_step / step
-                sy *= max_step / step
-            cx = x + sx
-            cy = y + sy
-            if _field_at(field, res, cx, cy) >= min(d, clearance) - 1e-9:
-                new[i, 0] = cx
-                new[i, 1] = cy
-            else:
-                new[i, 0] = x
-                new[i, 1] = y
-        pts[1:n - 1] = new[1:n - 1]
-
-
-def relax_path(grid: GridMap, path: np.ndarray, clearance: float, iterations: int = 60,
-               push: float = 0.3, smooth: float = 0.25, max_step: float = 0.1) -> np.ndarray:
-    """Elastic-band relaxation (Quinlan & Khatib 1993) of a dense reference path: points closer than
-    ``clearance`` m to an obstacle are pushed up the distance transform's gradient, a smoothing term
-    keeps the band taut, the end points stay; no point moves more than ``max_step`` m per iteration.
-    A point is moved only where the move keeps it at least as clear as before, so the relaxed path is
-    never closer to obstacles (of ``grid``) than the original."""
-    pts = np.array(path, dtype=np.float64)
-    if len(pts) < 3:
-        return pts
-    res = float(grid.resolution)
-    # boundary distance (m) of every cell centre ≈ centre distance − half a cell; its gradient
-    field = np.ascontiguousarray(np.maximum(grid.clearance - 0.5 * res, 0.0))
-    gy, gx = np.gradient(field, res)
-    _relax(pts, field, np.ascontiguousarray(gx), np.ascontiguousarray(gy), res, float(clearance),
-           int(iterations), float(push), float(smooth), float(max_step))
-    return pts
-
-
-@njit(cache=True)
 def _conflict_zone(pts: np.ndarray, pos: np.ndarray, vel: np.ndarray, reach: np.ndarray, horizon: float,
                    e_in: np.ndarray, e_out: np.ndarray) -> int:
     """Gap acceptance on sampled path points ``pts (J, 2)``: mover disc ``m`` occupies point ``j``
@@ -324,18 +253,6 @@ def _with_free(grid: GridMap, source: np.ndarray, cells: tuple[tuple[int, int], 
         if 0 <= x < grid.width and 0 <= y < grid.height and not source[y, x]:
             mask[y, x] = False
     return GridMap(mask, grid.resolution, grid.name)
-
-
-def resample_polyline(points: np.ndarray, spacing: float) -> np.ndarray:
-    """Insert points so that consecutive points of the polyline are at most ``spacing`` apart."""
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    if len(pts) < 2:
-        return pts.copy()
-    seg = np.diff(pts, axis=0)
-    n = np.maximum(1, np.ceil(np.hypot(seg[:, 0], seg[:, 1]) / spacing).astype(np.int64))
-    idx = np.repeat(np.arange(len(seg)), n)
-    frac = (np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)) / n[idx]
-    return np.concatenate([pts[idx] + seg[idx] * frac[:, None], pts[-1:]])
 
 
 def _line_up_cost(ends: np.ndarray, path: np.ndarray) -> np.ndarray:

@@ -1,6 +1,7 @@
 """Path post-processing (paper §2.3 and §3.1.2, Fig. 10, Table 2).
 
-Three stages turn a planner's cell path into a reference path a car can drive:
+Three stages (the paper's) turn a planner's cell path into a reference path a car can drive, and
+a fourth (ours) keeps it clear of the obstacles:
 
 1. **Key nodes** — the turning points of the cell path (collinear runs collapse to their ends).
 2. **Redundant nodes removed** — greedy line of sight over the key nodes: from each kept node,
@@ -30,6 +31,14 @@ Three stages turn a planner's cell path into a reference path a car can drive:
    (smoothing never brings the path nearer an obstacle than its input). The largest
    ``d`` that does is used (a tighter corner where a wide one collides); where none does, the
    polyline corner is kept and reported in :attr:`SmoothingResult.sharp_corners`.
+
+4. **Elastic band** (ours; not one of the paper's stages) — the fusion's reference path is
+   the dense polyline through the smoothed path (:func:`resample_polyline`), relaxed away from
+   obstacles closer than a clearance (:func:`relax_path`, after Quinlan & Khatib 1993): points
+   are pushed up the distance transform's gradient while a smoothing term keeps the band taut,
+   and a point moves only where it stays at least as clear as before, so the relaxed path is
+   never closer to the obstacles than its input. ``FusionConfig.relax_clearance`` switches it
+   (0 = off; the "A* + DWA" baseline has it off).
 
 Distances here are metres (points in world coordinates: cell ``(x, y)`` has centre
 ``((x+0.5)·r, (y+0.5)·r)``), so ``clearance`` and ``max_curvature`` are in the vehicle's units.
@@ -778,3 +787,91 @@ def smooth_path(
         {"inflate": inflate, "line_of_sight": line_of_sight, "handle": handle,
          "step": step if step is not None else res / 10.0, "max_cut": max_cut},
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# stage 4 (ours, after the paper's three): the elastic band of the dense reference path
+# ---------------------------------------------------------------------------------------------
+def resample_polyline(points: np.ndarray, spacing: float) -> np.ndarray:
+    """Insert points so that consecutive points of the polyline are at most ``spacing`` apart."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    if len(pts) < 2:
+        return pts.copy()
+    seg = np.diff(pts, axis=0)
+    n = np.maximum(1, np.ceil(np.hypot(seg[:, 0], seg[:, 1]) / spacing).astype(np.int64))
+    idx = np.repeat(np.arange(len(seg)), n)
+    frac = (np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)) / n[idx]
+    return np.concatenate([pts[idx] + seg[idx] * frac[:, None], pts[-1:]])
+
+
+@njit(cache=True)
+def _bilinear(arr: np.ndarray, res: float, x: float, y: float) -> float:
+    h, w = arr.shape
+    fx = min(max(x / res - 0.5, 0.0), w - 1.0)
+    fy = min(max(y / res - 0.5, 0.0), h - 1.0)
+    ix = min(int(fx), max(w - 2, 0))
+    iy = min(int(fy), max(h - 2, 0))
+    jx = min(ix + 1, w - 1)
+    jy = min(iy + 1, h - 1)
+    ux = fx - ix
+    uy = fy - iy
+    return ((1 - uy) * ((1 - ux) * arr[iy, ix] + ux * arr[iy, jx])
+            + uy * ((1 - ux) * arr[jy, ix] + ux * arr[jy, jx]))
+
+
+@njit(cache=True)
+def _field_at(field: np.ndarray, res: float, x: float, y: float) -> float:
+    """Obstacle distance at ``(x, y)``: the interpolated field, but never more than the distance to
+    the map's border (negative outside), so no point is ever pushed off the map."""
+    h, w = field.shape
+    border = min(min(x, w * res - x), min(y, h * res - y))
+    return min(_bilinear(field, res, x, y), border)
+
+
+@njit(cache=True)
+def _relax(pts: np.ndarray, field: np.ndarray, gx: np.ndarray, gy: np.ndarray, res: float,
+           clearance: float, iterations: int, push: float, smooth: float, max_step: float) -> None:
+    n = pts.shape[0]
+    new = pts.copy()
+    for _ in range(iterations):
+        for i in range(1, n - 1):
+            x, y = pts[i, 0], pts[i, 1]
+            d = _field_at(field, res, x, y)
+            ax = _bilinear(gx, res, x, y)
+            ay = _bilinear(gy, res, x, y)
+            norm = max(np.hypot(ax, ay), 1e-9)
+            deficit = min(max(clearance - d, 0.0), clearance)
+            sx = push * deficit * ax / norm + smooth * (pts[i - 1, 0] + pts[i + 1, 0] - 2.0 * x)
+            sy = push * deficit * ay / norm + smooth * (pts[i - 1, 1] + pts[i + 1, 1] - 2.0 * y)
+            step = np.hypot(sx, sy)
+            if step > max_step:            # small moves: points never overtake their neighbours
+                sx *= max_step / step
+                sy *= max_step / step
+            cx = x + sx
+            cy = y + sy
+            if _field_at(field, res, cx, cy) >= min(d, clearance) - 1e-9:
+                new[i, 0] = cx
+                new[i, 1] = cy
+            else:
+                new[i, 0] = x
+                new[i, 1] = y
+        pts[1:n - 1] = new[1:n - 1]
+
+
+def relax_path(grid: GridMap, path: np.ndarray, clearance: float, iterations: int = 60,
+               push: float = 0.3, smooth: float = 0.25, max_step: float = 0.1) -> np.ndarray:
+    """Elastic-band relaxation (Quinlan & Khatib 1993) of a dense reference path: points closer than
+    ``clearance`` m to an obstacle are pushed up the distance transform's gradient, a smoothing term
+    keeps the band taut, the end points stay; no point moves more than ``max_step`` m per iteration.
+    A point is moved only where the move keeps it at least as clear as before, so the relaxed path is
+    never closer to obstacles (of ``grid``) than the original."""
+    pts = np.array(path, dtype=np.float64)
+    if len(pts) < 3:
+        return pts
+    res = float(grid.resolution)
+    # boundary distance (m) of every cell centre ≈ centre distance − half a cell; its gradient
+    field = np.ascontiguousarray(np.maximum(grid.clearance - 0.5 * res, 0.0))
+    gy, gx = np.gradient(field, res)
+    _relax(pts, field, np.ascontiguousarray(gx), np.ascontiguousarray(gy), res, float(clearance),
+           int(iterations), float(push), float(smooth), float(max_step))
+    return pts

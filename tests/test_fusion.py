@@ -7,8 +7,9 @@ import pytest
 
 from planners import BJADWAPlanner, FusionConfig, GridMap, VehicleParams
 from planners.dwa import static_distance
-from planners.fusion import narrow_cells, relax_path, resample_polyline
+from planners.fusion import narrow_cells
 from planners.simulation import MovingDiscs, simulate
+from planners.smoothing import relax_path, resample_polyline
 
 VEH = VehicleParams()
 
