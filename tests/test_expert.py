@@ -150,4 +150,4 @@ def test_expert_backs_out_when_wedged_on_map4():
     row, _ = run_episode(env, policy, 6)
     planner = policy._planners[0]
     assert row["collision"] == "none"
-    assert row["success"] and planner.recoveries >= 1
+    assert row["success"] and planner.recovery.recoveries >= 1

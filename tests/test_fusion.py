@@ -7,7 +7,7 @@ import pytest
 
 from planners import BJADWAPlanner, FusionConfig, GridMap, VehicleParams
 from planners.dwa import static_distance
-from planners.fusion import narrow_cells
+from planners.fusion.global_path import narrow_cells
 from planners.simulation import MovingDiscs, simulate
 from planners.smoothing import relax_path, resample_polyline
 
@@ -130,7 +130,7 @@ def test_classic_baseline_drives_on_out_of_a_corner_stall():
     off = BJADWAPlanner.classic(grid, VEH, forward_recovery=False)
     stuck = simulate(grid, [0.75, 10.0, 0.0], [6.5, 19.0], planner=off, max_time=60.0)
     assert not stuck.success and stuck.collision == "none"
-    assert off.recoveries == 0
+    assert off.recovery.recoveries == 0
 
 
 def test_stops_for_a_mover_on_the_path_then_proceeds():
@@ -232,7 +232,7 @@ def test_dwa_reverse_samples_back_out_of_a_wall(min_speed):
     if min_speed < 0:
         assert res.success and res.states[:, 3].min() < -0.1
     else:
-        assert res.states[:, 3].min() >= 0.0 and planner.recoveries == 0
+        assert res.states[:, 3].min() >= 0.0 and planner.recovery.recoveries == 0
 
 
 def test_stuck_breaker_closes_the_way_ahead_and_takes_the_way_round():
@@ -246,7 +246,7 @@ def test_stuck_breaker_closes_the_way_ahead_and_takes_the_way_round():
     state = np.array([0.5, 0.5, 0.0, 0.0, 0.0])
     planner.reset(state, np.array([13.5, 0.5]))
     assert planner.reference_path[:, 1].max() < 1.0          # the short way: along the bottom lane
-    around = planner._around_stuck(state)
+    around = planner.recovery.around_stuck(state)
     assert around is not None and around[:, 1].max() > 3.0   # over the top of the block
     assert around[(around[:, 0] > 1.2) & (around[:, 0] < 3.2), 1].min() > 1.0   # never in the closed cells
     assert np.allclose(around[-1], [13.5, 0.5])
@@ -254,7 +254,7 @@ def test_stuck_breaker_closes_the_way_ahead_and_takes_the_way_round():
     planner = BJADWAPlanner(GridMap.from_ascii(long_way, 1.0), VEH, config=cfg)
     state = np.array([0.5, 0.5, 0.0, 0.0, 0.0])
     planner.reset(state, np.array([2.5, 0.5]))
-    assert planner._around_stuck(state) is None               # round the top: > 2x as long
+    assert planner.recovery.around_stuck(state) is None               # round the top: > 2x as long
 
 
 def test_makes_room_for_a_yielding_mover_standing_head_on():
@@ -274,13 +274,13 @@ def test_makes_room_for_a_yielding_mover_standing_head_on():
         return MovingObstacles([[2.6, y]], [[0.0, 0.0]], [0.3], headings=[heading],
                                patrol_ends=[[2.0, y, 10.0, y]], yields=[yields])
 
-    around = planner._around_patrol(state, disc(True))
+    around = planner.recovery.around_patrol(state, disc(True))
     assert around is not None and np.allclose(around[-1], [10.5, 1.5])
     inner = around[(around[:, 0] > 2.6) & (around[:, 0] < 9.4)]
     assert len(inner) and np.all(np.abs(inner[:, 1] - 1.5) > 0.6)     # off the patrol line
-    assert planner._around_patrol(state, disc(False)) is None            # drives on: no standoff
-    assert planner._around_patrol(state, disc(True, heading=0.0)) is None   # the car is behind it
+    assert planner.recovery.around_patrol(state, disc(False)) is None            # drives on: no standoff
+    assert planner.recovery.around_patrol(state, disc(True, heading=0.0)) is None   # the car is behind it
     lane = BJADWAPlanner(GridMap.from_ascii("............", 1.0), VEH, config=cfg)
     state = np.array([1.5, 0.5, 0.0, 0.0, 0.0])
     lane.reset(state, np.array([10.5, 0.5]))
-    assert lane._around_patrol(state, disc(True, y=0.5)) is None         # one lane: no way round
+    assert lane.recovery.around_patrol(state, disc(True, y=0.5)) is None         # one lane: no way round

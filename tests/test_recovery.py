@@ -121,15 +121,15 @@ def test_reverse_recovery_then_the_stuck_breaker_get_round_an_unmapped_obstacle(
     disc = MovingObstacles([[12.0, 10.0]], [[0.0, 0.0]], [0.3])
     log, states = drive(planner, START, GOAL, lambda k, s: disc)
     assert log[-1].done
-    assert planner.recoveries >= 2 and planner.stuck_breaks >= 1
-    assert [r for _, r in reasons(log)] == ["recovery"] * planner.recoveries
+    assert planner.recovery.recoveries >= 2 and planner.recovery.stuck_breaks >= 1
+    assert [r for _, r in reasons(log)] == ["recovery"] * planner.recovery.recoveries
     assert states[:, 3].min() < -0.1                       # it did drive backwards
     assert np.hypot(*(planner.reference_path - disc.positions[0]).T).min() > 0.3 + 0.5 * veh.width
     # the same car without the breaker backs up and replans too, but never closes a stretch
     plain = BJADWAPlanner(OPEN, veh, config=FusionConfig(conflict_check=False, blocked_timeout=1e3,
                                                          stuck_recoveries=0))
     drive(plain, START, GOAL, lambda k, s: disc, steps=450)
-    assert plain.recoveries >= 2 and plain.stuck_breaks == 0
+    assert plain.recovery.recoveries >= 2 and plain.recovery.stuck_breaks == 0
 
 
 def test_no_recovery_without_a_reverse_gear():
@@ -139,7 +139,7 @@ def test_no_recovery_without_a_reverse_gear():
                             config=FusionConfig(conflict_check=False, blocked_timeout=1e3))
     disc = MovingObstacles([[12.0, 10.0]], [[0.0, 0.0]], [0.3])
     log, states = drive(planner, START, GOAL, lambda k, s: disc, steps=400)
-    assert planner.recoveries == 0 and planner.reversing == 0.0
+    assert planner.recovery.recoveries == 0 and planner.recovery.reversing == 0.0
     assert min(f.command[0] for f in log) >= 0.0 and states[:, 3].min() >= 0.0
 
 
@@ -181,7 +181,7 @@ def test_yield_room_makes_way_for_a_yielding_mover_standing_head_on():
     patrol = YieldingPatrol()
     log, states = drive(planner, np.array([1.0, 1.5, 0.0, 0.0, 0.0]), np.array([20.5, 1.5]), patrol)
     assert patrol.stood > 10                              # the standoff happened
-    assert planner.recoveries >= 1 and planner.yield_rooms >= 1
+    assert planner.recovery.recoveries >= 1 and planner.recovery.yield_rooms >= 1
     assert "recovery" in [r for _, r in reasons(log)]
     assert log[-1].done
     # the car passed the stretch of the patrol line beside it, not on it
@@ -221,6 +221,6 @@ def test_recoveries_in_the_mixed_scene(seed, counter):
     replan after it makes room for a yielding disc (seed 6) or closes the stretch where it got stuck
     twice (seed 30); each reaches the goal."""
     row, seen, planner = _expert_episode("bjadwa/Mixed-v0", seed)
-    assert planner.recoveries >= 1 and getattr(planner, counter) >= 1
+    assert planner.recovery.recoveries >= 1 and getattr(planner.recovery, counter) >= 1
     assert "recovery" in seen
     assert row["success"] and row["collision"] == "none"
