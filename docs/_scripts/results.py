@@ -337,7 +337,7 @@ FIGURES: dict[str, list[tuple[str, str]]] = {
     "rl": [("PPO learning curves", "rl_learning_curves.png"),
            ("Behaviour-cloning loss per epoch", "rl_bc_loss.png")],
     "evaluation": [(f"Seed 0 on {e}: expert and classic", f"evaluation_plots/compare_bjadwa_{e}-v0_seed0.png")
-                   for e in ("Oncoming", "Crossing", "Mixed")],
+                   for e in ("Oncoming", "Crossing", "Mixed", "GridMap")],
 }
 
 
