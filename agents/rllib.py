@@ -40,6 +40,10 @@ RLLIB_ALGORITHMS = ("ppo",)
 RUN_FILE = "bjadwa_rllib.json"
 #: the RLModule's weights in each checkpoint folder (plain arrays, loads without unpickling)
 WEIGHTS_FILE = "bjadwa_policy.npz"
+#: seconds PPO waits for each EnvRunner's samples in an iteration. RLlib's default (60 s) silently
+#: discards the samples of a runner that is slower (a loaded machine, numba compiling in a fresh
+#: runner), which changes the batch and can leave an iteration with no samples at all
+SAMPLE_TIMEOUT_S = 600.0
 #: PPO hyperparameters unless overridden: those of the SB3 PPO (:data:`agents.training.DEFAULT_HYPERPARAMS`)
 #: in RLlib's names: rollout of 2048 env steps per iteration, 10 epochs of 256-step minibatches
 DEFAULT_PPO: dict[str, Any] = {
@@ -100,7 +104,7 @@ def ppo_config(env_id: str, config: dict[str, Any] | None = None, num_env_runner
         .framework("torch")
         .env_runners(num_env_runners=int(num_env_runners),
                      num_envs_per_env_runner=int(num_envs_per_env_runner), num_cpus_per_env_runner=1,
-                     gym_env_vectorize_mode="sync")
+                     gym_env_vectorize_mode="sync", sample_timeout_s=SAMPLE_TIMEOUT_S)
         .learners(num_learners=0)
         .training(**training)
         .rl_module(model_config=DefaultModelConfig(**(DEFAULT_MODEL | (model or {}))))
@@ -119,7 +123,7 @@ def _metrics(result: dict[str, Any]) -> dict[str, float]:
         return float(v) if isinstance(v, (int, float, np.floating, np.integer)) else math.nan
 
     return {"iteration": int(result.get("training_iteration", 0)),
-            "env_steps": int(num(runners, "num_env_steps_sampled_lifetime")),
+            "env_steps": int(np.nan_to_num(num(runners, "num_env_steps_sampled_lifetime"))),
             "episodes": int(np.nan_to_num(num(runners, "num_episodes_lifetime"))),
             "episode_return_mean": num(runners, "episode_return_mean"),
             "episode_len_mean": num(runners, "episode_len_mean"),
@@ -199,6 +203,9 @@ def train_rllib(env_id: str, timesteps: int, num_env_runners: int = 1, seed: int
         while not progress or progress[-1]["env_steps"] < timesteps:
             row = _metrics(algorithm.train())
             row["wall_s"] = time.perf_counter() - t0
+            if row["env_steps"] <= (progress[-1]["env_steps"] if progress else 0):
+                raise RuntimeError(f"RLlib iteration {row['iteration']} sampled no env steps: no env runner "
+                                   f"returned its samples within sample_timeout_s={SAMPLE_TIMEOUT_S:g} s")
             progress.append(row)
             if verbose:
                 print(f"iteration {row['iteration']}: {row['env_steps']} env steps, return "
