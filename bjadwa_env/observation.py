@@ -58,7 +58,7 @@ from gymnasium import spaces
 from numba import njit
 
 from bjadwa_env.config import ObservationConfig, VehicleConfig
-from bjadwa_env.core.reference import point_at
+from planners.geometry import point_at, wrap_angle
 
 
 class FlatObservation:
@@ -156,7 +156,7 @@ def _flat(out, state, goal, path, cum, s, lat, tan, k, lidar, scales):
     out[0] = _clip1(state[3] / scales[0])
     out[1] = _clip1(state[4] / scales[1])
     out[2] = _clip1(lat / scales[2])
-    he = (phi - tan + np.pi) % (2.0 * np.pi) - np.pi
+    he = wrap_angle(phi - tan)
     out[3] = _clip1(he / scales[3])
     gx = goal[0] - x
     gy = goal[1] - y

@@ -76,6 +76,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from planners.geometry import arc_lengths, bilinear, point_at, project_onto_polyline, wrap_angle
 from planners.grid import GridMap, register_cache
 from planners.obstacles import MovingObstacles
 from planners.prediction import MoverForecast, forecast
@@ -246,51 +247,6 @@ class DWAResult:
 
 # ---------------------------------------------------------------------------------------- kernels
 @njit(cache=True)
-def _wrap(a: float) -> float:
-    return (a + np.pi) % (2.0 * np.pi) - np.pi
-
-
-@njit(cache=True)
-def _point_at(path: np.ndarray, cum: np.ndarray, s: float) -> tuple[float, float]:
-    """The polyline's point at arc length ``s`` (clipped to its ends)."""
-    n = path.shape[0]
-    if s <= 0.0 or n == 1:
-        return path[0, 0], path[0, 1]
-    for p in range(n - 1):
-        if cum[p + 1] >= s:
-            seg = cum[p + 1] - cum[p]
-            u = (s - cum[p]) / seg if seg > 0.0 else 0.0
-            return (path[p, 0] + u * (path[p + 1, 0] - path[p, 0]),
-                    path[p, 1] + u * (path[p + 1, 1] - path[p, 1]))
-    return path[n - 1, 0], path[n - 1, 1]
-
-
-@njit(cache=True)
-def _project(path: np.ndarray, cum: np.ndarray, x: float, y: float, default_tangent: float
-             ) -> tuple[float, float]:
-    """Arc length and tangent heading of the point of the polyline nearest ``(x, y)``."""
-    best_d2 = np.inf
-    tang = default_tangent
-    s_at = 0.0
-    for p in range(path.shape[0] - 1):
-        ax, ay = path[p, 0], path[p, 1]
-        sx, sy = path[p + 1, 0] - ax, path[p + 1, 1] - ay
-        l2 = sx * sx + sy * sy
-        if l2 <= 0.0:
-            continue
-        u = ((x - ax) * sx + (y - ay) * sy) / l2
-        u = min(max(u, 0.0), 1.0)
-        qx = ax + u * sx - x
-        qy = ay + u * sy - y
-        d2 = qx * qx + qy * qy
-        if d2 < best_d2:
-            best_d2 = d2
-            tang = np.arctan2(sy, sx)
-            s_at = cum[p] + u * (cum[p + 1] - cum[p])
-    return s_at, tang
-
-
-@njit(cache=True)
 def static_distance(blocked: np.ndarray, res: float, clearance: np.ndarray, px: float, py: float,
                     near: float) -> tuple[float, float]:
     """Distance (m) from the point ``(px, py)`` to the nearest blocked cell (outside the map counts as
@@ -323,18 +279,7 @@ def static_distance(blocked: np.ndarray, res: float, clearance: np.ndarray, px: 
             return best, best
         lower = near           # nothing within `near`: the true distance exceeds it
     # far field: bilinear distance transform minus half a cell (smooth, for the S term)
-    fx = min(max(px / res - 0.5, 0.0), w - 1.0)
-    fy = min(max(py / res - 0.5, 0.0), h - 1.0)
-    ix = min(int(fx), w - 2) if w > 1 else 0
-    iy = min(int(fy), h - 2) if h > 1 else 0
-    ux = fx - ix if w > 1 else 0.0
-    uy = fy - iy if h > 1 else 0.0
-    jx = ix + 1 if w > 1 else ix
-    jy = iy + 1 if h > 1 else iy
-    c00, c10 = clearance[iy, ix], clearance[iy, jx]
-    c01, c11 = clearance[jy, ix], clearance[jy, jx]
-    bil = (1 - uy) * ((1 - ux) * c00 + ux * c10) + uy * ((1 - ux) * c01 + ux * c11)
-    return max(bil - 0.5 * res, lower), lower
+    return max(bilinear(clearance, res, px, py) - 0.5 * res, lower), lower
 
 
 #: fine distance fields, one per grid (see :func:`distance_field`)
@@ -381,18 +326,9 @@ def field_distance(field: np.ndarray, f: float, px: float, py: float) -> tuple[f
     """Bilinear look-up of a :func:`distance_field`: ``(estimate, rigorous lower bound)`` (m);
     ``(-1, -1)`` outside the map."""
     h, w = field.shape
-    fx = px / f - 0.5
-    fy = py / f - 0.5
     if px < 0.0 or py < 0.0 or px >= w * f or py >= h * f:
         return -1.0, -1.0
-    fx = min(max(fx, 0.0), w - 1.0)
-    fy = min(max(fy, 0.0), h - 1.0)
-    ix = min(int(fx), w - 2)
-    iy = min(int(fy), h - 2)
-    ux = fx - ix
-    uy = fy - iy
-    v = ((1 - uy) * ((1 - ux) * field[iy, ix] + ux * field[iy, ix + 1])
-         + uy * ((1 - ux) * field[iy + 1, ix] + ux * field[iy + 1, ix + 1]))
+    v = bilinear(field, f, px, py)
     return v, v - 0.92 * f
 
 
@@ -495,14 +431,14 @@ def speed_term(v_c: float, v_max: float) -> float:
 def path_heading_term(theta_t: float, theta_p: float, theta_max: float) -> float:
     """θ = 1 − |θ_t − θ_p| / θ_max clipped at 0: the rollout's final heading against the reference
     path's tangent at its end's projection (Eq. 10)."""
-    return max(0.0, 1.0 - abs(_wrap(theta_t - theta_p)) / theta_max)
+    return max(0.0, 1.0 - abs(wrap_angle(theta_t - theta_p)) / theta_max)
 
 
 @njit(cache=True)
 def goal_direction_term(theta_t: float, theta_g: float) -> float:
     """A = 1 − |θ_t − θ_g| / π: the final heading against the bearing to the rollout's local goal
     (Eq. 11; also Fox et al.'s heading term)."""
-    return 1.0 - abs(_wrap(theta_t - theta_g)) / np.pi
+    return 1.0 - abs(wrap_angle(theta_t - theta_g)) / np.pi
 
 
 @njit(cache=True)
@@ -519,8 +455,10 @@ def _local_goal(path: np.ndarray, cum: np.ndarray, x: float, y: float, heading: 
     """The local goal of a rollout ending at ``(x, y, heading)``: the path point ``lookahead`` m
     beyond the end's projection (Eq. 11's θ_g aims there), and the path tangent θ_p at the
     projection (Eq. 10)."""
-    s_end, tangent = _project(path, cum, x, y, heading)
-    gx, gy = _point_at(path, cum, s_end + lookahead)
+    seg, s_end, _, tangent, _, _ = project_onto_polyline(path, cum, x, y, 0, path.shape[0])
+    if seg < 0:
+        tangent = heading
+    gx, gy = point_at(path, cum, s_end + lookahead)
     return gx, gy, tangent
 
 
@@ -756,9 +694,7 @@ def _evaluate(state: np.ndarray, commands: np.ndarray, path: np.ndarray, target:
     dy_ = np.empty(nd)
     dd_ = np.empty(nd)
     npath = path.shape[0]
-    cum = np.zeros(npath)
-    for p in range(1, npath):
-        cum[p] = cum[p - 1] + np.hypot(path[p, 0] - path[p - 1, 0], path[p, 1] - path[p - 1, 1])
+    cum = arc_lengths(path)
     kappa = np.tan(ro.limits[4]) / ro.limits[0]
     t_end = (steps + ro.tail_steps) * ro.dt
     for i in range(n):
@@ -770,7 +706,7 @@ def _evaluate(state: np.ndarray, commands: np.ndarray, path: np.ndarray, target:
             ok = t_bad == np.inf
         # stop line: the car must come to rest (end of the braking tail) before arc length s_stop
         if ok and ad.s_stop >= 0.0:
-            s_fin, _ = _project(path, cum, cur[0], cur[1], cur[2])
+            s_fin = project_onto_polyline(path, cum, cur[0], cur[1], 0, npath)[1]
             if s_fin > ad.s_stop:
                 ok = False
                 t_bad = t_end

@@ -1,4 +1,8 @@
-"""Grid geometry shared by every planner: the supercover line and the one path-validity rule.
+"""The geometry core shared by the planners and the env: grid lines and the one path-validity rule,
+angles, polylines (arc length, projection, point at arc length) and grid look-ups.
+
+The env (:mod:`bjadwa_env`), the DWA, the post-processing and the fusion all import these; each
+compiled kernel here is ``numba.njit(cache=True)`` and callable from other kernels.
 
 Validity rule (one for all planners): a step between two cell centres is legal only if every
 cell touched by the segment joining them is free — touching at a corner counts. So an 8-connected
@@ -170,3 +174,107 @@ def validate_path(
         if not segment_is_free(blocked, x0, y0, x1, y1):
             return False, f"step {i} ({x0}, {y0})->({x1}, {y1}) touches a blocked cell"
     return True, "ok"
+
+
+# ---------------------------------------------------------------------------------------- angles
+@njit(cache=True)
+def wrap_angle(a):
+    """The angle ``a`` (rad; a float or an array) wrapped into ``[-π, π)``."""
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+# ---------------------------------------------------------------------------------------- polylines
+@njit(cache=True)
+def arc_lengths(path: np.ndarray) -> np.ndarray:
+    """Cumulative arc length ``(N,)`` of a polyline ``(N, 2)``, 0 at its start."""
+    n = path.shape[0]
+    cum = np.zeros(n)
+    for i in range(1, n):
+        cum[i] = cum[i - 1] + np.hypot(path[i, 0] - path[i - 1, 0], path[i, 1] - path[i - 1, 1])
+    return cum
+
+
+@njit(cache=True)
+def project_onto_polyline(path: np.ndarray, cum: np.ndarray, x: float, y: float, first: int,
+                          stop: int) -> tuple[int, float, float, float, float, float]:
+    """The point of the segments ``first <= i < stop`` of the polyline nearest ``(x, y)`` (the first
+    of equally near ones; zero-length segments are skipped).
+
+    Returns ``(i, s, lateral, heading, qx, qy)``: the segment, the arc length of the point ``q``, the
+    signed lateral offset of ``(x, y)`` from the segment's line (positive to the left, the ``+y``
+    side of a path along ``+x``), the segment's heading and ``q``; ``i = -1`` (and zeros) when no
+    segment of the range has a length."""
+    best = np.inf
+    k = -1
+    bu = 0.0
+    for i in range(max(first, 0), min(stop, path.shape[0] - 1)):
+        ax, ay = path[i, 0], path[i, 1]
+        sx, sy = path[i + 1, 0] - ax, path[i + 1, 1] - ay
+        l2 = sx * sx + sy * sy
+        if l2 <= 0.0:
+            continue
+        u = ((x - ax) * sx + (y - ay) * sy) / l2
+        u = min(max(u, 0.0), 1.0)
+        qx = ax + u * sx - x
+        qy = ay + u * sy - y
+        d2 = qx * qx + qy * qy
+        if d2 < best:
+            best = d2
+            k = i
+            bu = u
+    if k < 0:
+        return -1, 0.0, 0.0, 0.0, 0.0, 0.0
+    ax, ay = path[k, 0], path[k, 1]
+    sx, sy = path[k + 1, 0] - ax, path[k + 1, 1] - ay
+    s = cum[k] + bu * (cum[k + 1] - cum[k])
+    lateral = (sx * (y - ay) - sy * (x - ax)) / np.sqrt(sx * sx + sy * sy)
+    return k, s, lateral, np.arctan2(sy, sx), ax + bu * sx, ay + bu * sy
+
+
+@njit(cache=True)
+def point_at(path: np.ndarray, cum: np.ndarray, s: float) -> tuple[float, float]:
+    """The polyline's point at arc length ``s`` (clamped to its ends)."""
+    n = path.shape[0]
+    if s <= 0.0 or n == 1:
+        return path[0, 0], path[0, 1]
+    if s >= cum[n - 1]:
+        return path[n - 1, 0], path[n - 1, 1]
+    lo = 0
+    hi = n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if cum[mid] <= s:
+            lo = mid
+        else:
+            hi = mid
+    seg = cum[hi] - cum[lo]
+    t = 0.0 if seg == 0.0 else (s - cum[lo]) / seg
+    return (path[lo, 0] + t * (path[hi, 0] - path[lo, 0]),
+            path[lo, 1] + t * (path[hi, 1] - path[lo, 1]))
+
+
+@njit(cache=True)
+def points_at(path: np.ndarray, cum: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """:func:`point_at` of each arc length in ``s`` → ``(len(s), 2)``."""
+    out = np.empty((s.shape[0], 2))
+    for i in range(s.shape[0]):
+        out[i, 0], out[i, 1] = point_at(path, cum, s[i])
+    return out
+
+
+# ---------------------------------------------------------------------------------------- grid look-ups
+@njit(cache=True)
+def bilinear(values: np.ndarray, res: float, x: float, y: float) -> float:
+    """Bilinear interpolation at the world point ``(x, y)`` of ``values (H, W)`` sampled at the
+    centres of cells of size ``res`` (clamped to the outermost centres)."""
+    h, w = values.shape
+    fx = min(max(x / res - 0.5, 0.0), w - 1.0)
+    fy = min(max(y / res - 0.5, 0.0), h - 1.0)
+    ix = min(int(fx), max(w - 2, 0))
+    iy = min(int(fy), max(h - 2, 0))
+    jx = min(ix + 1, w - 1)
+    jy = min(iy + 1, h - 1)
+    ux = fx - ix
+    uy = fy - iy
+    return ((1 - uy) * ((1 - ux) * values[iy, ix] + ux * values[iy, jx])
+            + uy * ((1 - ux) * values[jy, ix] + ux * values[jy, jx]))

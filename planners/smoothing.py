@@ -55,6 +55,7 @@ import numpy as np
 from numba import njit
 
 from planners.geometry import (
+    bilinear,
     count_turns,
     path_length,
     point_segment_distance,
@@ -805,27 +806,12 @@ def resample_polyline(points: np.ndarray, spacing: float) -> np.ndarray:
 
 
 @njit(cache=True)
-def _bilinear(arr: np.ndarray, res: float, x: float, y: float) -> float:
-    h, w = arr.shape
-    fx = min(max(x / res - 0.5, 0.0), w - 1.0)
-    fy = min(max(y / res - 0.5, 0.0), h - 1.0)
-    ix = min(int(fx), max(w - 2, 0))
-    iy = min(int(fy), max(h - 2, 0))
-    jx = min(ix + 1, w - 1)
-    jy = min(iy + 1, h - 1)
-    ux = fx - ix
-    uy = fy - iy
-    return ((1 - uy) * ((1 - ux) * arr[iy, ix] + ux * arr[iy, jx])
-            + uy * ((1 - ux) * arr[jy, ix] + ux * arr[jy, jx]))
-
-
-@njit(cache=True)
 def _field_at(field: np.ndarray, res: float, x: float, y: float) -> float:
     """Obstacle distance at ``(x, y)``: the interpolated field, but never more than the distance to
     the map's border (negative outside), so no point is ever pushed off the map."""
     h, w = field.shape
     border = min(min(x, w * res - x), min(y, h * res - y))
-    return min(_bilinear(field, res, x, y), border)
+    return min(bilinear(field, res, x, y), border)
 
 
 @njit(cache=True)
@@ -837,8 +823,8 @@ def _relax(pts: np.ndarray, field: np.ndarray, gx: np.ndarray, gy: np.ndarray, r
         for i in range(1, n - 1):
             x, y = pts[i, 0], pts[i, 1]
             d = _field_at(field, res, x, y)
-            ax = _bilinear(gx, res, x, y)
-            ay = _bilinear(gy, res, x, y)
+            ax = bilinear(gx, res, x, y)
+            ay = bilinear(gy, res, x, y)
             norm = max(np.hypot(ax, ay), 1e-9)
             deficit = min(max(clearance - d, 0.0), clearance)
             sx = push * deficit * ax / norm + smooth * (pts[i - 1, 0] + pts[i + 1, 0] - 2.0 * x)

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from planners.geometry import wrap_angle
+
 #: index of each state component
 X, Y, PHI, V, DELTA = range(5)
 
@@ -87,7 +89,7 @@ def step_state(state: np.ndarray, v_cmd: float, delta_cmd: float, limits: np.nda
     out[0] = state[0] + v1 * np.cos(phi_mid) * dt     # Eq. 8, ẋ = v cos φ
     out[1] = state[1] + v1 * np.sin(phi_mid) * dt     # Eq. 8, ẏ = v sin φ
     phi = state[2] + dphi
-    out[2] = (phi + np.pi) % (2.0 * np.pi) - np.pi
+    out[2] = wrap_angle(phi)
     out[3] = v1
     out[4] = d1
 

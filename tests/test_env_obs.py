@@ -6,8 +6,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from bjadwa_env.core.reference import point_at
 from planners import METHODS, validate_path
+from planners.geometry import point_at
 
 
 def _ego_frame(u, p):

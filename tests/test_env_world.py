@@ -12,8 +12,8 @@ import bjadwa_env
 from bjadwa_env.config import TrafficConfig
 from bjadwa_env.core.geometry import merge_blocked_cells
 from bjadwa_env.core.physics import World
-from bjadwa_env.core.reference import point_at
 from bjadwa_env.core.traffic import BOX, FLOW, Lanes, Traffic
+from planners.geometry import point_at
 from planners.grid import GridMap
 from planners.vehicle import rollout, step
 

@@ -25,6 +25,7 @@ from numba import njit
 
 from bjadwa_env.core.geometry import merge_blocked_cells
 from bjadwa_env.core.traffic import DISC, Traffic
+from planners.geometry import wrap_angle
 from planners.grid import GridMap
 
 if not (hasattr(pb, "set_space_bodies") and hasattr(pb.Buffer, "set_float_buf")):   # pragma: no cover
@@ -135,7 +136,7 @@ class World:
         :meth:`ego_contacts` returns, accumulated."""
         hit_static = hit_moving = False
         pose = ego_to.copy()
-        dphi = (ego_to[2] - ego_from[2] + np.pi) % (2.0 * np.pi) - np.pi
+        dphi = wrap_angle(ego_to[2] - ego_from[2])
         for k in range(1, substeps + 1):
             f = k / substeps
             pose[:2] = ego_from[:2] + f * (ego_to[:2] - ego_from[:2])

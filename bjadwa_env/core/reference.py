@@ -11,6 +11,7 @@ import numpy as np
 from numba import njit
 
 from planners.api import plan
+from planners.geometry import project_onto_polyline
 from planners.grid import GridMap
 
 SMOOTHING = ("full", "corners", "none")
@@ -63,65 +64,16 @@ def drop_repeats(path: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(p[keep])
 
 
-def arc_lengths(path: np.ndarray) -> np.ndarray:
-    """Cumulative arc length ``(N,)`` of a polyline, 0 at its start."""
-    d = np.hypot(*np.diff(path, axis=0).T)
-    return np.concatenate([[0.0], np.cumsum(d)])
-
-
 @njit(cache=True)
 def project(path: np.ndarray, cum: np.ndarray, x: float, y: float, s_prev: float,
             window: float) -> tuple[float, float, float]:
     """Project ``(x, y)`` onto the polyline among the segments overlapping ``[s_prev − window,
-    s_prev + window]``. Returns ``(s, signed lateral error, tangent heading)``; the lateral error is
-    positive to the left of the path (``+y`` side of a path along ``+x``)."""
-    n = path.shape[0]
-    best = np.inf
-    best_s = 0.0
-    best_e = 0.0
-    best_h = 0.0
-    if n == 1:
+    s_prev + window]`` (:func:`planners.geometry.project_onto_polyline`). Returns ``(s, signed
+    lateral error, tangent heading)``; the lateral error is positive to the left of the path (``+y``
+    side of a path along ``+x``)."""
+    if path.shape[0] == 1:
         return 0.0, 0.0, 0.0
     first = max(0, np.searchsorted(cum, s_prev - window) - 1)
-    for i in range(first, n - 1):
-        if cum[i] > s_prev + window:
-            break
-        ax, ay = path[i, 0], path[i, 1]
-        ex = path[i + 1, 0] - ax
-        ey = path[i + 1, 1] - ay
-        seg = np.sqrt(ex * ex + ey * ey)
-        if seg == 0.0:
-            continue
-        t = ((x - ax) * ex + (y - ay) * ey) / (seg * seg)
-        t = min(1.0, max(0.0, t))
-        qx = ax + t * ex
-        qy = ay + t * ey
-        d2 = (x - qx) ** 2 + (y - qy) ** 2
-        if d2 < best:
-            best = d2
-            best_s = cum[i] + t * seg
-            best_e = (ex * (y - ay) - ey * (x - ax)) / seg
-            best_h = np.arctan2(ey, ex)
-    return best_s, best_e, best_h
-
-
-@njit(cache=True)
-def point_at(path: np.ndarray, cum: np.ndarray, s: float) -> tuple[float, float]:
-    """The point at arc length ``s`` (clamped to the ends)."""
-    n = path.shape[0]
-    if s <= 0.0 or n == 1:
-        return path[0, 0], path[0, 1]
-    if s >= cum[n - 1]:
-        return path[n - 1, 0], path[n - 1, 1]
-    lo = 0
-    hi = n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if cum[mid] <= s:
-            lo = mid
-        else:
-            hi = mid
-    seg = cum[hi] - cum[lo]
-    t = 0.0 if seg == 0.0 else (s - cum[lo]) / seg
-    return (path[lo, 0] + t * (path[hi, 0] - path[lo, 0]),
-            path[lo, 1] + t * (path[hi, 1] - path[lo, 1]))
+    stop = np.searchsorted(cum, s_prev + window, side="right")
+    _, s, lateral, heading, _, _ = project_onto_polyline(path, cum, x, y, first, stop)
+    return s, lateral, heading

@@ -20,10 +20,11 @@ from bjadwa_env.action import action_type
 from bjadwa_env.config import EnvConfig, from_dict, merge_kwargs
 from bjadwa_env.core.geometry import ego_clearance, lidar_scan
 from bjadwa_env.core.physics import World
-from bjadwa_env.core.reference import arc_lengths, plan_reference, point_at, project
+from bjadwa_env.core.reference import plan_reference, project
 from bjadwa_env.core.rewards import reward_terms
 from bjadwa_env.core.traffic import Traffic
 from bjadwa_env.observation import observation_type
+from planners.geometry import arc_lengths, point_at
 from planners.grid import GridMap, release_caches
 from planners.obstacles import MovingObstacles
 from planners.vehicle import step_state

@@ -23,6 +23,7 @@ import numpy as np
 from planners.api import plan
 from planners.fusion.config import FusionConfig
 from planners.fusion.reference import ReferencePath
+from planners.geometry import arc_lengths, point_at, wrap_angle
 from planners.grid import GridMap
 from planners.smoothing import relax_path, resample_polyline, smooth_path
 from planners.vehicle import VehicleParams
@@ -184,16 +185,14 @@ class GlobalPath:
         left of the current path."""
         if self.last_sharp_turn > np.pi / 3:
             return False
-        seg = np.hypot(*np.diff(path, axis=0).T)
-        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        cum = arc_lengths(path)
         if cum[-1] > 1.5 * self.remaining + 2.0:
             return False
-        ahead = np.array([np.interp(min(1.0, cum[-1]), cum, path[:, 0]),
-                          np.interp(min(1.0, cum[-1]), cum, path[:, 1])]) - state[:2]
+        ahead = np.array(point_at(path, cum, min(1.0, cum[-1]))) - state[:2]
         if np.hypot(*ahead) < 1e-6:
             return True
         turn = np.arctan2(ahead[1], ahead[0]) - state[2]
-        return abs((turn + np.pi) % (2 * np.pi) - np.pi) <= np.pi / 3
+        return abs(wrap_angle(turn)) <= np.pi / 3
 
     def detour(self, state: np.ndarray, mask: np.ndarray | None) -> np.ndarray | None:
         """A path from the car with the ``mask`` cells blocked, if one exists and is an

@@ -28,6 +28,7 @@ from planners.dwa import DWAResult
 from planners.fusion.config import FusionConfig
 from planners.fusion.global_path import GlobalPath
 from planners.fusion.masks import capsule_mask, movers_near
+from planners.geometry import wrap_angle
 from planners.obstacles import MovingObstacles
 from planners.prediction import yielding_in_way
 from planners.vehicle import VehicleParams
@@ -39,7 +40,7 @@ def line_up_cost(ends: np.ndarray, path: np.ndarray) -> np.ndarray:
     d = np.hypot(ends[:, None, 0] - path[None, :, 0], ends[:, None, 1] - path[None, :, 1])
     j = np.minimum(np.argmin(d, axis=1), len(path) - 2)
     tangent = np.arctan2(path[j + 1, 1] - path[j, 1], path[j + 1, 0] - path[j, 0])
-    err = np.abs((tangent - ends[:, 2] + np.pi) % (2 * np.pi) - np.pi)
+    err = np.abs(wrap_angle(tangent - ends[:, 2]))
     return d[np.arange(len(ends)), j] + 0.3 * err
 
 

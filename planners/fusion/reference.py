@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from planners.geometry import arc_lengths, point_at, points_at, project_onto_polyline
+
 
 class ReferencePath:
     """A polyline ``(N, 2)`` in metres (a single point is doubled) and its cumulative arc length
@@ -16,8 +18,7 @@ class ReferencePath:
         if len(path) == 1:
             path = np.concatenate([path, path])
         self.points = path
-        seg = np.hypot(*np.diff(path, axis=0).T)
-        self.s = np.concatenate([[0.0], np.cumsum(seg)])
+        self.s = arc_lengths(path)
 
     @property
     def length(self) -> float:
@@ -32,28 +33,18 @@ class ReferencePath:
         hi = np.searchsorted(s, progress + 2.0 * max_deviation + 2.0, side="right")
         lo = max(lo, 0)
         hi = min(max(hi, lo + 2), len(path))
-        a = path[lo:hi - 1]
-        b = path[lo + 1:hi]
-        d = b - a
-        l2 = np.maximum((d * d).sum(axis=1), 1e-12)
-        u = np.clip(((xy - a) * d).sum(axis=1) / l2, 0.0, 1.0)
-        q = a + u[:, None] * d
-        dist = np.hypot(*(q - xy).T)
-        k = int(np.argmin(dist))
-        prog = s[lo + k] + u[k] * (s[lo + k + 1] - s[lo + k])
-        return max(float(prog), progress), float(dist[k])
+        seg, prog, _, _, qx, qy = project_onto_polyline(path, s, xy[0], xy[1], lo, hi - 1)
+        if seg < 0:                     # only zero-length segments: the window's first point
+            prog, qx, qy = s[lo], path[lo, 0], path[lo, 1]
+        return max(float(prog), progress), float(np.hypot(qx - xy[0], qy - xy[1]))
 
     def point_at(self, s_query: float) -> np.ndarray:
         """The path's point at arc length ``s_query`` (clipped to the path)."""
-        s = self.s
-        s_query = min(max(s_query, 0.0), float(s[-1]))
-        return np.array([np.interp(s_query, s, self.points[:, 0]),
-                         np.interp(s_query, s, self.points[:, 1])])
+        return np.array(point_at(self.points, self.s, float(s_query)))
 
     def points_at(self, s_query: np.ndarray) -> np.ndarray:
         """The path's points ``(len(s_query), 2)`` at the arc lengths ``s_query``."""
-        return np.stack([np.interp(s_query, self.s, self.points[:, 0]),
-                         np.interp(s_query, self.s, self.points[:, 1])], axis=1)
+        return points_at(self.points, self.s, np.ascontiguousarray(s_query, dtype=np.float64))
 
     def stretch(self, s_from: float, s_to: float) -> tuple[np.ndarray, float]:
         """The stretch of path covering ``[s_from, s_to]`` (at most 60 points) and the arc length of
