@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from bjadwa_env.core.geometry import box_corners
 from bjadwa_env.core.traffic import DISC
+from planners.geometry import box_corners
 
 #: longest image side in pixels
 TARGET_PIXELS = 600

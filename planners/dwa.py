@@ -76,7 +76,14 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from planners.geometry import arc_lengths, bilinear, point_at, project_onto_polyline, wrap_angle
+from planners.geometry import (
+    arc_lengths,
+    bilinear,
+    point_at,
+    point_obstacle_distance,
+    project_onto_polyline,
+    wrap_angle,
+)
 from planners.grid import GridMap, register_cache
 from planners.obstacles import MovingObstacles
 from planners.prediction import MoverForecast, forecast
@@ -85,6 +92,8 @@ from planners.vehicle import VehicleParams, step_state
 MODE_IMPROVED, MODE_CLASSIC = 0, 1
 _TANH1 = math.tanh(1.0)
 _HALF_DIAG = 0.5 * math.sqrt(2.0)
+#: no distance transform: :func:`planners.geometry.point_obstacle_distance` scans the cells
+_SCAN = np.empty((0, 0))
 
 
 # ---------------------------------------------------------------------------------------- configs
@@ -264,17 +273,8 @@ def static_distance(blocked: np.ndarray, res: float, clearance: np.ndarray, px: 
     ccy = (cy + 0.5) * res
     lower = clearance[cy, cx] - np.hypot(px - ccx, py - ccy) - _HALF_DIAG * res
     if lower <= near:
-        best2 = np.inf
-        for yy in range(int(np.floor((py - near) / res)), int(np.floor((py + near) / res)) + 1):
-            for xx in range(int(np.floor((px - near) / res)), int(np.floor((px + near) / res)) + 1):
-                if 0 <= xx < w and 0 <= yy < h and not blocked[yy, xx]:
-                    continue
-                dx = max(xx * res - px, 0.0, px - (xx + 1) * res)
-                dy = max(yy * res - py, 0.0, py - (yy + 1) * res)
-                d2 = dx * dx + dy * dy
-                if d2 < best2:
-                    best2 = d2
-        best = np.sqrt(best2)
+        # exact within `near` (capped just beyond it, so that "nothing within `near`" is > near)
+        best = point_obstacle_distance(blocked, _SCAN, px, py, res, np.nextafter(near, np.inf))
         if best <= near:
             return best, best
         lower = near           # nothing within `near`: the true distance exceeds it

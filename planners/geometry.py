@@ -262,7 +262,7 @@ def points_at(path: np.ndarray, cum: np.ndarray, s: np.ndarray) -> np.ndarray:
     return out
 
 
-# ---------------------------------------------------------------------------------------- grid look-ups
+# ------------------------------------------------------------------------------------ grid look-ups
 @njit(cache=True)
 def bilinear(values: np.ndarray, res: float, x: float, y: float) -> float:
     """Bilinear interpolation at the world point ``(x, y)`` of ``values (H, W)`` sampled at the
@@ -278,3 +278,259 @@ def bilinear(values: np.ndarray, res: float, x: float, y: float) -> float:
     uy = fy - iy
     return ((1 - uy) * ((1 - ux) * values[iy, ix] + ux * values[iy, jx])
             + uy * ((1 - ux) * values[jy, ix] + ux * values[jy, jx]))
+
+
+# ------------------------------------------------------------------------ distances to blocked cells
+# cells are closed squares of side `res`; the outside of the map counts as blocked
+@njit(cache=True)
+def point_box_distance(px: float, py: float, x0: float, y0: float, x1: float, y1: float) -> float:
+    """Distance from the point ``p`` to the closed axis-aligned box ``[x0, x1] × [y0, y1]``."""
+    dx = max(x0 - px, 0.0, px - x1)
+    dy = max(y0 - py, 0.0, py - y1)
+    return np.sqrt(dx * dx + dy * dy)
+
+
+@njit(cache=True)
+def _segment_hits_box(ax: float, ay: float, bx: float, by: float,
+                      x0: float, y0: float, x1: float, y1: float) -> bool:
+    # Liang-Barsky clipping of the segment against the closed box
+    t0 = 0.0
+    t1 = 1.0
+    d = (bx - ax, by - ay)
+    lo = (x0 - ax, y0 - ay)
+    hi = (x1 - ax, y1 - ay)
+    for k in range(2):
+        if d[k] == 0.0:
+            if lo[k] > 0.0 or hi[k] < 0.0:
+                return False
+        else:
+            ta = lo[k] / d[k]
+            tb = hi[k] / d[k]
+            if ta > tb:
+                ta, tb = tb, ta
+            t0 = max(t0, ta)
+            t1 = min(t1, tb)
+            if t0 > t1:
+                return False
+    return True
+
+
+@njit(cache=True)
+def _segment_box_distance(ax: float, ay: float, bx: float, by: float,
+                          x0: float, y0: float, x1: float, y1: float) -> float:
+    # disjoint convex sets: the minimum is between a vertex of one and the other set
+    if _segment_hits_box(ax, ay, bx, by, x0, y0, x1, y1):
+        return 0.0
+    best = min(point_box_distance(ax, ay, x0, y0, x1, y1), point_box_distance(bx, by, x0, y0, x1, y1))
+    best = min(best, point_segment_distance(x0, y0, ax, ay, bx, by))
+    best = min(best, point_segment_distance(x1, y0, ax, ay, bx, by))
+    best = min(best, point_segment_distance(x0, y1, ax, ay, bx, by))
+    best = min(best, point_segment_distance(x1, y1, ax, ay, bx, by))
+    return best
+
+
+@njit(cache=True)
+def _border_distance(px: float, py: float, wm: float, hm: float) -> float:
+    return max(0.0, min(px, py, wm - px, hm - py))
+
+
+@njit(cache=True)
+def segment_obstacle_distance(blocked: np.ndarray, ax: float, ay: float, bx: float, by: float,
+                              res: float, reach: float) -> float:
+    """Exact distance (m) from the world segment A→B to the nearest blocked cell or the map border,
+    or ``reach`` if nothing is closer than ``reach``."""
+    h, w = blocked.shape
+    best = min(reach, _border_distance(ax, ay, w * res, h * res), _border_distance(bx, by, w * res, h * res))
+    if best <= 0.0:
+        return 0.0
+    xmin = min(ax, bx)
+    xmax = max(ax, bx)
+    c_lo = max(0, int(np.floor((xmin - reach) / res)))
+    c_hi = min(w - 1, int(np.floor((xmax + reach) / res)))
+    for c in range(c_lo, c_hi + 1):
+        # y-extent of the segment over the x-interval of column c widened by reach
+        xa = max(xmin, c * res - reach)
+        xb = min(xmax, (c + 1) * res + reach)
+        if bx != ax:
+            ya = ay + (xa - ax) * (by - ay) / (bx - ax)
+            yb = ay + (xb - ax) * (by - ay) / (bx - ax)
+        else:
+            ya = ay
+            yb = by
+        ylo = min(ya, yb)
+        yhi = max(ya, yb)
+        r_lo = max(0, int(np.floor((ylo - reach) / res)))
+        r_hi = min(h - 1, int(np.floor((yhi + reach) / res)))
+        for r in range(r_lo, r_hi + 1):
+            if blocked[r, c]:
+                dist = _segment_box_distance(ax, ay, bx, by, c * res, r * res, (c + 1) * res, (r + 1) * res)
+                if dist < best:
+                    best = dist
+                    if best <= 0.0:
+                        return 0.0
+    return best
+
+
+@njit(cache=True)
+def point_obstacle_distance(blocked: np.ndarray, clearance: np.ndarray, px: float, py: float,
+                            res: float, reach: float) -> float:
+    """Exact distance (m) from the world point ``(px, py)`` to the nearest blocked cell or the map
+    border (0 inside a blocked cell or off the map), capped at ``reach``.
+
+    ``clearance`` is the grid's distance transform (:attr:`planners.grid.GridMap.clearance`): a
+    point whose cell centre is far from every blocked centre is settled from it without the scan;
+    pass an empty ``(0, 0)`` array to always scan."""
+    h, w = blocked.shape
+    best = min(reach, _border_distance(px, py, w * res, h * res))
+    c = int(np.floor(px / res))
+    r = int(np.floor(py / res))
+    if c < 0 or r < 0 or c >= w or r >= h or blocked[r, c]:
+        return 0.0
+    if clearance.shape[0] > 0:
+        off = np.hypot(px - (c + 0.5) * res, py - (r + 0.5) * res)
+        # lower bound: |p - B| >= |centre_c - centre_B| - |p - centre_c| - half diagonal of B
+        if clearance[r, c] - off - res * np.sqrt(0.5) >= best:
+            return best
+    c_lo = max(0, int(np.floor((px - best) / res)))
+    c_hi = min(w - 1, int(np.floor((px + best) / res)))
+    r_lo = max(0, int(np.floor((py - best) / res)))
+    r_hi = min(h - 1, int(np.floor((py + best) / res)))
+    for rr in range(r_lo, r_hi + 1):
+        for cc in range(c_lo, c_hi + 1):
+            if blocked[rr, cc]:
+                d = point_box_distance(px, py, cc * res, rr * res, (cc + 1) * res, (rr + 1) * res)
+                if d < best:
+                    best = d
+    return best
+
+
+@njit(cache=True)
+def points_obstacle_distance(blocked: np.ndarray, clearance: np.ndarray, points: np.ndarray,
+                             res: float, reach: float) -> np.ndarray:
+    """Exact distance (m) from each world point ``(N, 2)`` to the nearest blocked cell or the map
+    border, capped at ``reach``.
+
+    ``clearance`` as for :func:`point_obstacle_distance`.
+    """
+    out = np.empty(points.shape[0])
+    for i in range(points.shape[0]):
+        out[i] = point_obstacle_distance(blocked, clearance, points[i, 0], points[i, 1], res, reach)
+    return out
+
+
+# ---------------------------------------------------------------------------------------- shapes
+@njit(cache=True)
+def point_in_poly(poly: np.ndarray, px: float, py: float) -> bool:
+    """True if ``(px, py)`` lies in the convex polygon ``poly (N, 2)`` (either orientation; the
+    boundary counts as inside)."""
+    sign = 0.0
+    n = poly.shape[0]
+    for i in range(n):
+        ax, ay = poly[i, 0], poly[i, 1]
+        bx, by = poly[(i + 1) % n, 0], poly[(i + 1) % n, 1]
+        cr = (bx - ax) * (py - ay) - (by - ay) * (px - ax)
+        if cr != 0.0:
+            if sign == 0.0:
+                sign = cr
+            elif sign * cr < 0.0:
+                return False
+    return True
+
+
+@njit(cache=True)
+def poly_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Distance between two convex polygons (0 if they overlap)."""
+    na = a.shape[0]
+    nb = b.shape[0]
+    if point_in_poly(a, b[0, 0], b[0, 1]) or point_in_poly(b, a[0, 0], a[0, 1]):
+        return 0.0
+    best = np.inf
+    for i in range(na):
+        for j in range(nb):
+            jn = (j + 1) % nb
+            d = point_segment_distance(a[i, 0], a[i, 1], b[j, 0], b[j, 1], b[jn, 0], b[jn, 1])
+            if d < best:
+                best = d
+            i_n = (i + 1) % na
+            d = point_segment_distance(b[j, 0], b[j, 1], a[i, 0], a[i, 1], a[i_n, 0], a[i_n, 1])
+            if d < best:
+                best = d
+    # edges crossing without a vertex inside
+    for i in range(na):
+        ax, ay = a[i, 0], a[i, 1]
+        bx, by = a[(i + 1) % na, 0], a[(i + 1) % na, 1]
+        for j in range(nb):
+            cx, cy = b[j, 0], b[j, 1]
+            ex, ey = b[(j + 1) % nb, 0], b[(j + 1) % nb, 1]
+            d1 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+            d2 = (bx - ax) * (ey - ay) - (by - ay) * (ex - ax)
+            d3 = (ex - cx) * (ay - cy) - (ey - cy) * (ax - cx)
+            d4 = (ex - cx) * (by - cy) - (ey - cy) * (bx - cx)
+            if d1 * d2 < 0.0 and d3 * d4 < 0.0:
+                return 0.0
+    return best
+
+
+@njit(cache=True)
+def box_corners(x: float, y: float, ang: float, hl: float, hw: float, out: np.ndarray) -> None:
+    """The four corners (counter-clockwise in a y-up frame) of an oriented rectangle into ``out``."""
+    c = np.cos(ang)
+    s = np.sin(ang)
+    lx = (hl, -hl, -hl, hl)
+    ly = (hw, hw, -hw, -hw)
+    for i in range(4):
+        out[i, 0] = x + lx[i] * c - ly[i] * s
+        out[i, 1] = y + lx[i] * s + ly[i] * c
+
+
+@njit(cache=True)
+def poly_point_distance(poly: np.ndarray, px: float, py: float) -> float:
+    """Distance from ``(px, py)`` to the convex polygon ``poly (N, 2)`` (0 inside)."""
+    if point_in_poly(poly, px, py):
+        return 0.0
+    best = np.inf
+    n = poly.shape[0]
+    for i in range(n):
+        d = point_segment_distance(px, py, poly[i, 0], poly[i, 1], poly[(i + 1) % n, 0], poly[(i + 1) % n, 1])
+        if d < best:
+            best = d
+    return best
+
+
+@njit(cache=True)
+def box_obstacle_distance(blocked: np.ndarray, res: float, x: float, y: float, ang: float, hl: float,
+                          hw: float, cap: float) -> float:
+    """Exact distance (m) from the oriented rectangle (centre ``(x, y)``, heading ``ang``, half length
+    ``hl`` and half width ``hw``) to the blocked cells and the outside of the map (0 when it touches
+    or overlaps one), capped at ``cap``."""
+    h, w = blocked.shape
+    ego = np.empty((4, 2))
+    box_corners(x, y, ang, hl, hw, ego)
+    reach = np.sqrt(hl * hl + hw * hw) + cap
+    cell = np.empty((4, 2))
+    d_static = cap
+    if not (0.0 <= x <= w * res and 0.0 <= y <= h * res):
+        d_static = 0.0                  # the reference point is off the map: inside "blocked"
+    # outside the map only the ring of cells around it matters (it is nearer than any cell beyond)
+    x0 = max(int(np.floor((x - reach) / res)), -1)
+    x1 = min(int(np.floor((x + reach) / res)), w)
+    y0 = max(int(np.floor((y - reach) / res)), -1)
+    y1 = min(int(np.floor((y + reach) / res)), h)
+    for cy in range(y0, y1 + 1):
+        for cx in range(x0, x1 + 1):
+            if 0 <= cx < w and 0 <= cy < h and not blocked[cy, cx]:
+                continue
+            # a blocked cell or one outside the map: its square
+            ccx = (cx + 0.5) * res
+            ccy = (cy + 0.5) * res
+            # quick reject by centre distance
+            ddx = abs(ccx - x) - 0.5 * res
+            ddy = abs(ccy - y) - 0.5 * res
+            lower = np.sqrt(max(ddx, 0.0) ** 2 + max(ddy, 0.0) ** 2) - np.sqrt(hl * hl + hw * hw)
+            if lower >= d_static:
+                continue
+            box_corners(ccx, ccy, 0.0, 0.5 * res, 0.5 * res, cell)
+            d = poly_distance(ego, cell)
+            if d < d_static:
+                d_static = d
+    return d_static

@@ -58,8 +58,10 @@ from planners.geometry import (
     bilinear,
     count_turns,
     path_length,
-    point_segment_distance,
+    point_obstacle_distance,
+    points_obstacle_distance,
     segment_is_free,
+    segment_obstacle_distance,
     validate_path,
 )
 from planners.grid import GridMap
@@ -73,138 +75,6 @@ STAGE_LABELS = {
 }
 HANDLES = ("arc", "g2")
 LINE_OF_SIGHT = ("best", "key_nodes", "cells")
-
-
-# ---------------------------------------------------------------------------------------------
-# exact distances to blocked cells (cells are closed squares of side `res`; outside is blocked)
-# ---------------------------------------------------------------------------------------------
-@njit(cache=True)
-def _point_box_distance(px: float, py: float, x0: float, y0: float, x1: float, y1: float) -> float:
-    dx = max(x0 - px, 0.0, px - x1)
-    dy = max(y0 - py, 0.0, py - y1)
-    return np.sqrt(dx * dx + dy * dy)
-
-
-@njit(cache=True)
-def _segment_hits_box(ax: float, ay: float, bx: float, by: float,
-                      x0: float, y0: float, x1: float, y1: float) -> bool:
-    # Liang-Barsky clipping of the segment against the closed box
-    t0 = 0.0
-    t1 = 1.0
-    d = (bx - ax, by - ay)
-    lo = (x0 - ax, y0 - ay)
-    hi = (x1 - ax, y1 - ay)
-    for k in range(2):
-        if d[k] == 0.0:
-            if lo[k] > 0.0 or hi[k] < 0.0:
-                return False
-        else:
-            ta = lo[k] / d[k]
-            tb = hi[k] / d[k]
-            if ta > tb:
-                ta, tb = tb, ta
-            t0 = max(t0, ta)
-            t1 = min(t1, tb)
-            if t0 > t1:
-                return False
-    return True
-
-
-@njit(cache=True)
-def _segment_box_distance(ax: float, ay: float, bx: float, by: float,
-                          x0: float, y0: float, x1: float, y1: float) -> float:
-    # disjoint convex sets: the minimum is between a vertex of one and the other set
-    if _segment_hits_box(ax, ay, bx, by, x0, y0, x1, y1):
-        return 0.0
-    best = min(_point_box_distance(ax, ay, x0, y0, x1, y1), _point_box_distance(bx, by, x0, y0, x1, y1))
-    best = min(best, point_segment_distance(x0, y0, ax, ay, bx, by))
-    best = min(best, point_segment_distance(x1, y0, ax, ay, bx, by))
-    best = min(best, point_segment_distance(x0, y1, ax, ay, bx, by))
-    best = min(best, point_segment_distance(x1, y1, ax, ay, bx, by))
-    return best
-
-
-@njit(cache=True)
-def _border_distance(px: float, py: float, wm: float, hm: float) -> float:
-    return max(0.0, min(px, py, wm - px, hm - py))
-
-
-@njit(cache=True)
-def segment_obstacle_distance(blocked: np.ndarray, ax: float, ay: float, bx: float, by: float,
-                              res: float, reach: float) -> float:
-    """Exact distance (m) from the world segment A→B to the nearest blocked cell or the map border,
-    or ``reach`` if nothing is closer than ``reach``."""
-    h, w = blocked.shape
-    best = min(reach, _border_distance(ax, ay, w * res, h * res), _border_distance(bx, by, w * res, h * res))
-    if best <= 0.0:
-        return 0.0
-    xmin = min(ax, bx)
-    xmax = max(ax, bx)
-    c_lo = max(0, int(np.floor((xmin - reach) / res)))
-    c_hi = min(w - 1, int(np.floor((xmax + reach) / res)))
-    for c in range(c_lo, c_hi + 1):
-        # y-extent of the segment over the x-interval of column c widened by reach
-        xa = max(xmin, c * res - reach)
-        xb = min(xmax, (c + 1) * res + reach)
-        if bx != ax:
-            ya = ay + (xa - ax) * (by - ay) / (bx - ax)
-            yb = ay + (xb - ax) * (by - ay) / (bx - ax)
-        else:
-            ya = ay
-            yb = by
-        ylo = min(ya, yb)
-        yhi = max(ya, yb)
-        r_lo = max(0, int(np.floor((ylo - reach) / res)))
-        r_hi = min(h - 1, int(np.floor((yhi + reach) / res)))
-        for r in range(r_lo, r_hi + 1):
-            if blocked[r, c]:
-                dist = _segment_box_distance(ax, ay, bx, by, c * res, r * res, (c + 1) * res, (r + 1) * res)
-                if dist < best:
-                    best = dist
-                    if best <= 0.0:
-                        return 0.0
-    return best
-
-
-@njit(cache=True)
-def _point_obstacle_distance(blocked: np.ndarray, clearance: np.ndarray, px: float, py: float,
-                             res: float, reach: float) -> float:
-    h, w = blocked.shape
-    best = min(reach, _border_distance(px, py, w * res, h * res))
-    c = int(np.floor(px / res))
-    r = int(np.floor(py / res))
-    if c < 0 or r < 0 or c >= w or r >= h or blocked[r, c]:
-        return 0.0
-    off = np.hypot(px - (c + 0.5) * res, py - (r + 0.5) * res)
-    # lower bound: |p - B| >= |centre_c - centre_B| - |p - centre_c| - half diagonal of B
-    if clearance[r, c] - off - res * np.sqrt(0.5) >= best:
-        return best
-    c_lo = max(0, int(np.floor((px - best) / res)))
-    c_hi = min(w - 1, int(np.floor((px + best) / res)))
-    r_lo = max(0, int(np.floor((py - best) / res)))
-    r_hi = min(h - 1, int(np.floor((py + best) / res)))
-    for rr in range(r_lo, r_hi + 1):
-        for cc in range(c_lo, c_hi + 1):
-            if blocked[rr, cc]:
-                d = _point_box_distance(px, py, cc * res, rr * res, (cc + 1) * res, (rr + 1) * res)
-                if d < best:
-                    best = d
-    return best
-
-
-@njit(cache=True)
-def points_obstacle_distance(blocked: np.ndarray, clearance: np.ndarray, points: np.ndarray,
-                             res: float, reach: float) -> np.ndarray:
-    """Exact distance (m) from each world point ``(N, 2)`` to the nearest blocked cell or the map
-    border, capped at ``reach``.
-
-    ``clearance`` is the grid's distance transform (:attr:`GridMap.clearance`): a point whose cell
-    centre is far from every blocked centre is settled from it without the exact search.
-    """
-    out = np.empty(points.shape[0])
-    for i in range(points.shape[0]):
-        out[i] = _point_obstacle_distance(blocked, clearance, points[i, 0], points[i, 1], res, reach)
-    return out
 
 
 # ---------------------------------------------------------------------------------------------
@@ -579,7 +449,7 @@ def _collision_free_cuts(blocked: np.ndarray, clear: np.ndarray, res: float, ver
                 b0, b1, b2, b3 = s * s * s, 3.0 * s * s * t, 3.0 * s * t * t, t * t * t  # Eq. 14, B3
                 px = b0 * p0x + b1 * p1x + b2 * p2x + b3 * p3x
                 py = b0 * p0y + b1 * p1y + b2 * p2y + b3 * p3y
-                if _point_obstacle_distance(blocked, clear, px, py, res, reach) < need:
+                if point_obstacle_distance(blocked, clear, px, py, res, reach) < need:
                     ok = False
                     break
             if ok:

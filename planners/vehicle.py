@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from planners.geometry import wrap_angle
+from planners.geometry import box_corners, wrap_angle
 
 #: index of each state component
 X, Y, PHI, V, DELTA = range(5)
@@ -122,10 +122,9 @@ def step(state: np.ndarray, command: tuple[float, float], params: VehicleParams,
 
 
 def footprint(state: np.ndarray, params: VehicleParams) -> np.ndarray:
-    """The four corners ``(4, 2)`` of the car's rectangle, centred on ``(x, y)``."""
-    x, y, phi = float(state[0]), float(state[1]), float(state[2])
-    hl, hw = 0.5 * params.length, 0.5 * params.width
-    local = np.array([[hl, hw], [-hl, hw], [-hl, -hw], [hl, -hw]])
-    c, s = np.cos(phi), np.sin(phi)
-    rot = np.array([[c, -s], [s, c]])
-    return local @ rot.T + np.array([x, y])
+    """The four corners ``(4, 2)`` of the car's rectangle, centred on ``(x, y)``
+    (:func:`planners.geometry.box_corners`)."""
+    out = np.empty((4, 2))
+    box_corners(float(state[0]), float(state[1]), float(state[2]), 0.5 * params.length, 0.5 * params.width,
+                out)
+    return out

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from planners import ClassicDWA, ImprovedDWA, MovingObstacles, VehicleParams
-from planners.collision import rect_disc_gap, rect_hits_static
 from planners.dwa import (
     ClassicDWAConfig,
     ImprovedDWAConfig,
@@ -19,6 +18,7 @@ from planners.dwa import (
     speed_term,
     static_distance,
 )
+from planners.geometry import box_corners, box_obstacle_distance, poly_point_distance
 from planners.grid import GridMap
 from planners.prediction import mover_discs, predict_discs, yield_stop_times
 
@@ -89,12 +89,14 @@ def test_never_picks_a_rollout_it_scored_as_colliding(seed):
     assert res.admissible[res.best]
     assert res.scores[res.best] == scores.max()
     hl, hw = 0.5 * VEH.length, 0.5 * VEH.width
+    car = np.empty((4, 2))
     for k, s in enumerate(res.trajectories[res.best]):
         t = (k + 1) * dwa.config.dt
-        assert not rect_hits_static(s[0], s[1], s[2], hl, hw, grid.blocked, grid.resolution)
+        assert box_obstacle_distance(grid.blocked, grid.resolution, s[0], s[1], s[2], hl, hw, 1.0) > 0.0
+        box_corners(s[0], s[1], s[2], hl, hw, car)
         for p, v, r in zip(movers.positions, movers.velocities, movers.radii, strict=True):
             q = p + v * t
-            assert rect_disc_gap(s[0], s[1], s[2], hl, hw, q[0], q[1], r) > 0.0
+            assert poly_point_distance(car, q[0], q[1]) > r
 
 
 def test_static_distance_is_exact_near_and_a_lower_bound_far():

@@ -102,7 +102,8 @@ def test_smoothing_shortens_and_keeps_clear():
     assert i_smooth["path_length"] < i_raw["path_length"]
     u = smooth.unwrapped
     g = u.grid
-    from bjadwa_env.core.placement import point_clearance
+    from planners.geometry import point_obstacle_distance
 
-    clear = min(point_clearance(g.blocked, g.resolution, x, y, 2.0) for x, y in u.reference_path)
+    clear = min(point_obstacle_distance(g.blocked, g.clearance, x, y, g.resolution, 2.0)
+                for x, y in u.reference_path)
     assert clear >= u.config.plan_inflation - 1e-9   # 0.4 m: shortcuts and curves keep the car's clearance

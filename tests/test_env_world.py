@@ -335,7 +335,7 @@ def test_record_video_writes_a_file(tmp_path):
 
 
 def test_patrol_movers_stay_on_their_lines_and_off_obstacles():
-    from bjadwa_env.core.placement import point_clearance
+    from planners.geometry import point_obstacle_distance
 
     env = gym.make("bjadwa/Mixed-v0", max_episode_steps=5000, config={"movers": 12})
     env.reset(seed=3)
@@ -355,7 +355,8 @@ def test_patrol_movers_stay_on_their_lines_and_off_obstacles():
         assert np.all(off < 1e-9)                                   # on its line
         assert np.all((s > -0.1) & (s < lanes.length[t.lane] + 0.1))   # within its ends (+ one step)
         for i in range(len(t)):
-            assert point_clearance(g.blocked, g.resolution, t.pos[i, 0], t.pos[i, 1], 1.0) >= t.ext[i, 0]
+            clear = point_obstacle_distance(g.blocked, g.clearance, *t.pos[i], g.resolution, 1.0)
+            assert clear >= t.ext[i, 0]
         reversals += int(np.count_nonzero(t.dirn != last_dir))
         last_dir = t.dirn.copy()
         speeds = np.hypot(*t.vel.T)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from planners.geometry import point_segment_distance
+from planners.geometry import box_corners, box_obstacle_distance, poly_distance, poly_point_distance
 
 INF = np.inf
 
@@ -201,111 +201,21 @@ def lidar_scan(blocked: np.ndarray, res: float, x: float, y: float, phi: float, 
 
 
 @njit(cache=True)
-def _point_in_poly(poly: np.ndarray, px: float, py: float) -> bool:
-    # convex polygon, either orientation
-    sign = 0.0
-    n = poly.shape[0]
-    for i in range(n):
-        ax, ay = poly[i, 0], poly[i, 1]
-        bx, by = poly[(i + 1) % n, 0], poly[(i + 1) % n, 1]
-        cr = (bx - ax) * (py - ay) - (by - ay) * (px - ax)
-        if cr != 0.0:
-            if sign == 0.0:
-                sign = cr
-            elif sign * cr < 0.0:
-                return False
-    return True
-
-
-@njit(cache=True)
-def poly_distance(a: np.ndarray, b: np.ndarray) -> float:
-    """Distance between two convex polygons (0 if they overlap)."""
-    na = a.shape[0]
-    nb = b.shape[0]
-    if _point_in_poly(a, b[0, 0], b[0, 1]) or _point_in_poly(b, a[0, 0], a[0, 1]):
-        return 0.0
-    best = INF
-    for i in range(na):
-        for j in range(nb):
-            jn = (j + 1) % nb
-            d = point_segment_distance(a[i, 0], a[i, 1], b[j, 0], b[j, 1], b[jn, 0], b[jn, 1])
-            if d < best:
-                best = d
-            i_n = (i + 1) % na
-            d = point_segment_distance(b[j, 0], b[j, 1], a[i, 0], a[i, 1], a[i_n, 0], a[i_n, 1])
-            if d < best:
-                best = d
-    # edges crossing without a vertex inside
-    for i in range(na):
-        ax, ay = a[i, 0], a[i, 1]
-        bx, by = a[(i + 1) % na, 0], a[(i + 1) % na, 1]
-        for j in range(nb):
-            cx, cy = b[j, 0], b[j, 1]
-            ex, ey = b[(j + 1) % nb, 0], b[(j + 1) % nb, 1]
-            d1 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
-            d2 = (bx - ax) * (ey - ay) - (by - ay) * (ex - ax)
-            d3 = (ex - cx) * (ay - cy) - (ey - cy) * (ax - cx)
-            d4 = (ex - cx) * (by - cy) - (ey - cy) * (bx - cx)
-            if d1 * d2 < 0.0 and d3 * d4 < 0.0:
-                return 0.0
-    return best
-
-
-@njit(cache=True)
-def box_corners(x: float, y: float, ang: float, hl: float, hw: float, out: np.ndarray) -> None:
-    """The four corners (counter-clockwise in a y-up frame) of an oriented rectangle into ``out``."""
-    c = np.cos(ang)
-    s = np.sin(ang)
-    lx = (hl, -hl, -hl, hl)
-    ly = (hw, hw, -hw, -hw)
-    for i in range(4):
-        out[i, 0] = x + lx[i] * c - ly[i] * s
-        out[i, 1] = y + lx[i] * s + ly[i] * c
-
-
-@njit(cache=True)
 def ego_clearance(blocked: np.ndarray, res: float, x: float, y: float, phi: float, hl: float, hw: float,
                   mpos: np.ndarray, mang: np.ndarray, mext: np.ndarray, mkind: np.ndarray,
                   mactive: np.ndarray, cap: float) -> tuple[float, float]:
     """Exact distances (static, moving) from the ego rectangle to the blocked cells (and the map edge)
     and to the nearest active mover, each capped at ``cap`` metres."""
-    h, w = blocked.shape
     ego = np.empty((4, 2))
     box_corners(x, y, phi, hl, hw, ego)
-    reach = np.sqrt(hl * hl + hw * hw) + cap
-    cell = np.empty((4, 2))
-    d_static = cap
-    if not (0.0 <= x <= w * res and 0.0 <= y <= h * res):
-        d_static = 0.0                  # the reference point is off the map: inside "blocked"
-    # outside the map only the ring of cells around it matters (it is nearer than any cell beyond)
-    x0 = max(int(np.floor((x - reach) / res)), -1)
-    x1 = min(int(np.floor((x + reach) / res)), w)
-    y0 = max(int(np.floor((y - reach) / res)), -1)
-    y1 = min(int(np.floor((y + reach) / res)), h)
-    for cy in range(y0, y1 + 1):
-        for cx in range(x0, x1 + 1):
-            if 0 <= cx < w and 0 <= cy < h and not blocked[cy, cx]:
-                continue
-            # a blocked cell or one outside the map: its square
-            ccx = (cx + 0.5) * res
-            ccy = (cy + 0.5) * res
-            # quick reject by centre distance
-            ddx = abs(ccx - x) - 0.5 * res
-            ddy = abs(ccy - y) - 0.5 * res
-            lower = np.sqrt(max(ddx, 0.0) ** 2 + max(ddy, 0.0) ** 2) - np.sqrt(hl * hl + hw * hw)
-            if lower >= d_static:
-                continue
-            box_corners(ccx, ccy, 0.0, 0.5 * res, 0.5 * res, cell)
-            d = poly_distance(ego, cell)
-            if d < d_static:
-                d_static = d
+    d_static = box_obstacle_distance(blocked, res, x, y, phi, hl, hw, cap)
     d_moving = cap
     other = np.empty((4, 2))
     for j in range(mpos.shape[0]):
         if not mactive[j]:
             continue
         if mkind[j] == 0:
-            d = _poly_point_distance(ego, mpos[j, 0], mpos[j, 1]) - mext[j, 0]
+            d = poly_point_distance(ego, mpos[j, 0], mpos[j, 1]) - mext[j, 0]
             if d < 0.0:
                 d = 0.0
         else:
@@ -314,16 +224,3 @@ def ego_clearance(blocked: np.ndarray, res: float, x: float, y: float, phi: floa
         if d < d_moving:
             d_moving = d
     return d_static, d_moving
-
-
-@njit(cache=True)
-def _poly_point_distance(poly: np.ndarray, px: float, py: float) -> float:
-    if _point_in_poly(poly, px, py):
-        return 0.0
-    best = INF
-    n = poly.shape[0]
-    for i in range(n):
-        d = point_segment_distance(px, py, poly[i, 0], poly[i, 1], poly[(i + 1) % n, 0], poly[(i + 1) % n, 1])
-        if d < best:
-            best = d
-    return best

@@ -1,9 +1,10 @@
 """Random placement: start/goal cells and the movers' patrol lines, all checked against the grid.
 
-``point_clearance`` is the exact distance from a point to the nearest blocked cell square (or the
-map's outside); a disc of radius ``r`` moving along a segment is accepted when the clearance at
-samples spaced ``h = r/4`` apart is at least ``r + h/2`` (between two samples the centre is within
-``h/2`` of one of them, so the disc never touches a blocked cell).
+Clearances are :func:`planners.geometry.point_obstacle_distance`, the exact distance from a point
+to the nearest blocked cell square (or the map's outside); a disc of radius ``r`` moving along a
+segment is accepted when the clearance at samples spaced ``h = r/4`` apart is at least ``r + h/2``
+(between two samples the centre is within ``h/2`` of one of them, so the disc never touches a
+blocked cell).
 """
 
 from __future__ import annotations
@@ -12,32 +13,8 @@ import numpy as np
 from numba import njit
 
 from bjadwa_env.core.geometry import ray_grid
-from planners.geometry import point_segment_distance
+from planners.geometry import point_obstacle_distance, point_segment_distance
 from planners.grid import GridCache, GridMap
-
-
-@njit(cache=True)
-def point_clearance(blocked: np.ndarray, res: float, x: float, y: float, cap: float) -> float:
-    """Distance (m) from ``(x, y)`` to the nearest blocked cell or the map edge, capped at ``cap``."""
-    h, w = blocked.shape
-    best = cap
-    edge = min(x, y, w * res - x, h * res - y)
-    if edge < best:
-        best = max(edge, 0.0)
-    x0 = int(np.floor((x - cap) / res))
-    x1 = int(np.floor((x + cap) / res))
-    y0 = int(np.floor((y - cap) / res))
-    y1 = int(np.floor((y + cap) / res))
-    for cy in range(max(y0, 0), min(y1, h - 1) + 1):
-        for cx in range(max(x0, 0), min(x1, w - 1) + 1):
-            if not blocked[cy, cx]:
-                continue
-            dx = max(cx * res - x, 0.0, x - (cx + 1) * res)
-            dy = max(cy * res - y, 0.0, y - (cy + 1) * res)
-            d = np.sqrt(dx * dx + dy * dy)
-            if d < best:
-                best = d
-    return best
 
 
 @njit(cache=True)
@@ -47,9 +24,11 @@ def disc_path_clear(blocked: np.ndarray, res: float, x0: float, y0: float, x1: f
     h = r / 4.0
     length = np.sqrt((x1 - x0) ** 2 + (y1 - y0) ** 2)
     n = int(np.ceil(length / h)) + 1
+    scan = np.empty((0, 0))
     for i in range(n + 1):
         t = min(1.0, i / n)
-        if point_clearance(blocked, res, x0 + t * (x1 - x0), y0 + t * (y1 - y0), r + h) < r + 0.5 * h:
+        px, py = x0 + t * (x1 - x0), y0 + t * (y1 - y0)
+        if point_obstacle_distance(blocked, scan, px, py, res, r + h) < r + 0.5 * h:
             return False
     return True
 
@@ -59,10 +38,11 @@ def _free_cells(blocked: np.ndarray, res: float, radius: float) -> np.ndarray:
     h, w = blocked.shape
     out = np.empty((h * w, 2), dtype=np.int64)
     n = 0
+    scan = np.empty((0, 0))
     for y in range(h):
         for x in range(w):
-            if not blocked[y, x] and point_clearance(blocked, res, (x + 0.5) * res, (y + 0.5) * res,
-                                                     radius + 1e-9) >= radius:
+            if not blocked[y, x] and point_obstacle_distance(blocked, scan, (x + 0.5) * res, (y + 0.5) * res,
+                                                             res, radius + 1e-9) >= radius:
                 out[n, 0] = x
                 out[n, 1] = y
                 n += 1
