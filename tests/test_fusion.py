@@ -1,17 +1,90 @@
-"""BJADWAPlanner (BJA* + post-processing + improved DWA) and the standalone simulation."""
+"""BJADWAPlanner (BJA* + post-processing + improved DWA), driven in the env's world.
+
+The closed loops run the planner in :class:`bjadwa_env.core.physics.World` (pymunk contacts) with
+:class:`bjadwa_env.core.traffic.Traffic` moving the discs, stepped in the env's order: the movers'
+velocities, the bicycle model, the pymunk step, the contact query.
+"""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
 
+from bjadwa_env.config import TrafficConfig
+from bjadwa_env.core.physics import World
+from bjadwa_env.core.placement import patrol_lanes
+from bjadwa_env.core.traffic import DISC, PATROL, Lanes, Traffic
 from planners import BJADWAPlanner, FusionConfig, GridMap, VehicleParams
 from planners.dwa import static_distance
 from planners.fusion.global_path import narrow_cells
-from planners.simulation import MovingDiscs, simulate
 from planners.smoothing import relax_path, resample_polyline
+from planners.vehicle import step_state
 
 VEH = VehicleParams()
+
+
+def patrol_discs(lines: list[tuple[float, float, float, float]], speeds: list[float],
+                 radii: list[float]) -> Traffic:
+    """Discs patrolling the straight ``lines`` ``(x0, y0, x1, y1)`` from their first end, each at
+    its constant speed (a speed of 0: it stands there)."""
+    lanes = Lanes.build([(*ln, PATROL) for ln in lines])
+    m = len(lines)
+    ext = np.column_stack([np.asarray(radii, dtype=np.float64).reshape(m), np.zeros(m)])
+    traffic = Traffic(lanes, np.arange(m), np.full(m, DISC), ext, TrafficConfig())
+    for i in range(m):
+        traffic.place(i, 0.0, speeds[i], speeds[i])
+    return traffic
+
+
+@dataclass
+class Run:
+    """A closed-loop episode: ``states (T+1, 5)``, ``mover_positions (T+1, M, 2)``, the outcome."""
+
+    states: np.ndarray
+    mover_positions: np.ndarray
+    success: bool
+    collision: str
+    collision_ego_moving: bool
+    dt: float
+
+    @property
+    def time_to_goal(self) -> float:
+        return (len(self.states) - 1) * self.dt if self.success else float("nan")
+
+
+def drive(grid: GridMap, start: list[float], goal: list[float], planner, traffic: Traffic | None = None,
+          max_time: float = 60.0) -> Run:
+    """Drive ``planner`` (anything with ``vehicle``, ``dt``, ``reset`` and ``step``) from ``start``
+    ``(x, y, φ)`` to ``goal`` in the env's world; ends at the goal, on a contact or after ``max_time``."""
+    traffic = traffic if traffic is not None else patrol_discs([], [], [])
+    veh, dt = planner.vehicle, planner.dt
+    half = (0.5 * veh.length, 0.5 * veh.width)
+    limits = veh.as_array()
+    state = np.zeros(5)
+    state[:3] = start
+    world = World(grid, veh.length, veh.width, traffic)
+    world.sync(state, traffic)
+    planner.reset(state, np.asarray(goal, dtype=np.float64))
+    states, mpos = [state.copy()], [traffic.pos.copy()]
+    success, collision, moving = False, "none", False
+    for _ in range(int(np.ceil(max_time / dt))):
+        out = planner.step(state, traffic.snapshot())
+        if out.done:
+            success = True
+            break
+        traffic.update(state, half, dt)
+        step_state(state, out.command[0], out.command[1], limits, dt, state)
+        world.step(state, traffic, dt)
+        states.append(state.copy())
+        mpos.append(traffic.pos.copy())
+        hit_static, hit_moving = world.ego_contacts()
+        if hit_static or hit_moving:
+            collision = "moving" if hit_moving else "static"
+            moving = abs(state[3]) > 1e-3
+            break
+    return Run(np.array(states), np.array(mpos), success and collision == "none", collision, moving, dt)
 
 
 def crossing_grid() -> GridMap:
@@ -111,7 +184,7 @@ def test_resample_polyline_spacing():
 
 def test_drives_round_a_corner_to_the_goal():
     grid = crossing_grid()
-    res = simulate(grid, [0.75, 10.0, 0.0], [6.5, 19.0], planner=BJADWAPlanner(grid, VEH), max_time=60.0)
+    res = drive(grid, [0.75, 10.0, 0.0], [6.5, 19.0], BJADWAPlanner(grid, VEH), max_time=60.0)
     assert res.success and res.collision == "none"
     assert res.states[:, 3].max() <= VEH.max_speed + 1e-12
     assert res.time_to_goal < 30.0
@@ -124,11 +197,10 @@ def test_classic_baseline_drives_on_out_of_a_corner_stall():
     and replans: it reaches the goal, without touching anything; with the recovery off it stays."""
     grid = crossing_grid()
     assert VEH.min_speed >= 0
-    res = simulate(grid, [0.75, 10.0, 0.0], [6.5, 19.0], planner=BJADWAPlanner.classic(grid, VEH),
-                   max_time=60.0)
+    res = drive(grid, [0.75, 10.0, 0.0], [6.5, 19.0], BJADWAPlanner.classic(grid, VEH), max_time=60.0)
     assert res.success and res.collision == "none"
     off = BJADWAPlanner.classic(grid, VEH, forward_recovery=False)
-    stuck = simulate(grid, [0.75, 10.0, 0.0], [6.5, 19.0], planner=off, max_time=60.0)
+    stuck = drive(grid, [0.75, 10.0, 0.0], [6.5, 19.0], off, max_time=60.0)
     assert not stuck.success and stuck.collision == "none"
     assert off.recovery.recoveries == 0
 
@@ -137,8 +209,8 @@ def test_stops_for_a_mover_on_the_path_then_proceeds():
     """A wide mover crosses the road on the car's path: the car comes (almost) to a stop before it,
     waits, and drives on to the goal once the mover has passed (the paper's oncoming-car behaviour)."""
     grid = crossing_grid()
-    mover = MovingDiscs([[6.5, 8.0]], [[0.0, 0.25]], [0.6])
-    res = simulate(grid, [0.75, 10.0, 0.0], [19.0, 10.0], mover, max_time=60.0)
+    mover = patrol_discs([(6.5, 8.0, 6.5, 19.0)], [0.25], [0.6])
+    res = drive(grid, [0.75, 10.0, 0.0], [19.0, 10.0], BJADWAPlanner(grid, VEH), mover, max_time=60.0)
     v = res.states[:, 3]
     moving = int(np.argmax(v > 0.5))
     slowest = moving + int(np.argmin(v[moving:]))
@@ -149,13 +221,14 @@ def test_stops_for_a_mover_on_the_path_then_proceeds():
     assert gaps.min() > 0.6 + 0.2
 
 
-def test_simulation_detects_collisions_exactly():
+def test_the_world_detects_a_collision_exactly():
+    """A planner that never brakes drives straight into a disc standing on the road: the env's world
+    reports a collision with a mover, the car moving, within one step of the first contact."""
     grid = crossing_grid()
-    # a planner that never brakes: drive straight into the mover parked on the road
+
     class Blind:
         vehicle = VEH
-        replans = 0
-        reference_path = np.zeros((2, 2))
+        dt = 0.1
 
         def reset(self, state, goal):
             pass
@@ -165,30 +238,31 @@ def test_simulation_detects_collisions_exactly():
 
             return FusionStep((1.0, 0.0), None, np.zeros(2), 0.0, 0.0)
 
-    mover = MovingDiscs([[5.0, 10.0]], [[0.0, 0.0]], [0.3])
-    res = simulate(grid, [1.0, 10.0, 0.0], [19.0, 10.0], mover, planner=Blind(), max_time=20.0)
+    mover = patrol_discs([(5.0, 10.0, 5.0, 11.0)], [0.0], [0.3])
+    res = drive(grid, [1.0, 10.0, 0.0], [19.0, 10.0], Blind(), mover, max_time=20.0)
     assert res.collision == "moving" and res.collision_ego_moving and not res.success
     front_at_hit = res.states[-1, 0] + 0.5 * VEH.length
     assert 5.0 - 0.3 <= front_at_hit <= 5.0 - 0.3 + VEH.max_speed * 0.1 + 1e-9
+    assert res.states[-2, 0] + 0.5 * VEH.length < 5.0 - 0.3     # no contact one step earlier
 
 
-def test_simulation_is_deterministic():
+def test_closed_loop_is_deterministic():
+    """The same movers (random patrol lines of the env's placement, seed 0) and the same planner
+    settings give the same episode bit for bit."""
     grid = block_grid()
-    rng = np.random.default_rng(0)
 
-    def run():
-        mv = MovingDiscs(rng_pos.copy(), rng_vel.copy(), np.full(4, 0.3))
-        return simulate(grid, [0.5, 0.5, 0.0], [19.5, 19.5], mv, max_time=40.0)
+    def run() -> Run:
+        rng = np.random.default_rng(0)
+        ends = [np.array([0.5, 0.5]), np.array([19.5, 19.5])]
+        lines = patrol_lanes(grid, rng, 4, 0.3, (3.0, 8.0), ends, 1.5)
+        speeds = rng.uniform(0.2, 0.4, len(lines)).tolist()
+        return drive(grid, [0.5, 0.5, 0.0], [19.5, 19.5], BJADWAPlanner(grid, VEH),
+                     patrol_discs(lines, speeds, [0.3] * len(lines)), max_time=40.0)
 
-    rng_pos = np.array([[5.5, 5.5], [12.5, 12.5], [16.5, 8.5], [8.5, 15.5]])
-    rng_vel = rng.uniform(-0.4, 0.4, (4, 2))
     a, b = run(), run()
-    assert np.array_equal(a.states, b.states) and a.success == b.success
-
-
-def test_bad_start_is_an_error():
-    with pytest.raises(ValueError, match="start"):
-        simulate(block_grid(), [2.5, 2.5, 0.0], [19.5, 19.5])
+    assert a.mover_positions.shape[1] == 4
+    assert np.array_equal(a.states, b.states) and np.array_equal(a.mover_positions, b.mover_positions)
+    assert a.success == b.success and a.collision == b.collision
 
 
 def test_narrow_cells_marks_only_one_cell_passages():
@@ -227,7 +301,7 @@ def test_dwa_reverse_samples_back_out_of_a_wall(min_speed):
     g = GridMap(b, 0.5)
     veh = VehicleParams(min_speed=min_speed)
     planner = BJADWAPlanner(g, veh)
-    res = simulate(g, [6.4, 2.0, 0.0], [8.0, 8.0], planner=planner, max_time=40.0)
+    res = drive(g, [6.4, 2.0, 0.0], [8.0, 8.0], planner, max_time=40.0)
     assert res.collision == "none"
     if min_speed < 0:
         assert res.success and res.states[:, 3].min() < -0.1

@@ -25,8 +25,7 @@ One module per part, the paper's first, then ours:
    breaker).
 
 The parameters of every part are in :class:`FusionConfig` (:mod:`planners.fusion.config`). The
-planner knows nothing of Gymnasium: :mod:`planners.simulation` runs it on a grid with moving discs,
-and :class:`agents.expert.ExpertPolicy` wraps it for the env.
+planner knows nothing of Gymnasium: :class:`agents.expert.ExpertPolicy` wraps it for the env.
 """
 
 from planners.fusion.config import CLASSIC_FUSION, FusionConfig
