@@ -221,23 +221,16 @@ def _merge(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
 
 # ---------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
-class VehicleConfig(_Validated):
-    """The ego car (kinematic bicycle model, paper Eq. 8) and its actuator limits."""
-
-    wheelbase: float = _f(0.5, "wheelbase L (m)", lo=0.0, lo_open=True, hi=10.0)
-    length: float = _f(0.7, "footprint length (m)", lo=0.0, lo_open=True, hi=10.0)
-    width: float = _f(0.4, "footprint width (m)", lo=0.0, lo_open=True, hi=5.0)
-    max_speed: float = _f(1.0, "largest commanded speed (m/s)", lo=0.0, lo_open=True, hi=50.0)
-    min_speed: float = _f(0.0, "smallest commanded speed (m/s; < 0 allows reversing)", lo=-50.0, hi=50.0)
-    max_accel: float = _f(1.0, "acceleration limit (m/s^2)", lo=0.0, lo_open=True, hi=1000.0)
-    max_steer: float = _f(0.6, "steering-angle limit (rad)", lo=0.0, lo_open=True, hi=1.5)
-    max_steer_rate: float = _f(1.5, "steering-rate limit (rad/s)", lo=0.0, lo_open=True, hi=1000.0)
+class VehicleConfig(_Validated, VehicleParams):
+    """The ego car (kinematic bicycle model, paper Eq. 8) and its actuator limits: the fields of
+    :class:`planners.vehicle.VehicleParams`, validated as config keys."""
 
     def _check(self, prefix: str) -> None:
         if self.min_speed >= self.max_speed:
             raise ValueError(f"config key {prefix + 'min_speed'!r} must be < max_speed ({self.max_speed})")
 
     def params(self) -> VehicleParams:
+        """The same values as a plain :class:`planners.vehicle.VehicleParams`."""
         return VehicleParams(**dataclasses.asdict(self))
 
 

@@ -11,7 +11,8 @@ compiled function, so the expert's predictions match the simulation exactly.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -22,18 +23,30 @@ from planners.geometry import box_corners, wrap_angle
 X, Y, PHI, V, DELTA = range(5)
 
 
+def _field(default: float, doc: str, lo: float, hi: float, lo_open: bool = False) -> Any:
+    """A field with its documentation and the range a validated config accepts (the env's
+    ``bjadwa_env.config`` reads ``doc``, ``lo``, ``hi`` and ``lo_open`` from its metadata)."""
+    meta = {"doc": doc, "lo": lo, "hi": hi, "choices": None, "lo_open": lo_open}
+    return field(default=default, metadata=meta)
+
+
 @dataclass(frozen=True)
 class VehicleParams:
-    """Geometry and limits of the car (SI units; angles in radians)."""
+    """Geometry and limits of the car (SI units; angles in radians).
 
-    wheelbase: float = 0.5
-    length: float = 0.7
-    width: float = 0.4
-    max_speed: float = 1.0
-    min_speed: float = 0.0
-    max_accel: float = 1.0
-    max_steer: float = 0.6
-    max_steer_rate: float = 1.5
+    The one vehicle-parameter type: the env's config key ``vehicle`` is
+    :class:`bjadwa_env.config.VehicleConfig`, this class with its fields validated as config keys
+    (the ranges in each field's metadata). Constructed directly, it checks that the sizes and
+    limits are positive and ``min_speed <= max_speed``."""
+
+    wheelbase: float = _field(0.5, "wheelbase L (m)", lo=0.0, lo_open=True, hi=10.0)
+    length: float = _field(0.7, "footprint length (m)", lo=0.0, lo_open=True, hi=10.0)
+    width: float = _field(0.4, "footprint width (m)", lo=0.0, lo_open=True, hi=5.0)
+    max_speed: float = _field(1.0, "largest commanded speed (m/s)", lo=0.0, lo_open=True, hi=50.0)
+    min_speed: float = _field(0.0, "smallest commanded speed (m/s; < 0 allows reversing)", lo=-50.0, hi=50.0)
+    max_accel: float = _field(1.0, "acceleration limit (m/s^2)", lo=0.0, lo_open=True, hi=1000.0)
+    max_steer: float = _field(0.6, "steering-angle limit (rad)", lo=0.0, lo_open=True, hi=1.5)
+    max_steer_rate: float = _field(1.5, "steering-rate limit (rad/s)", lo=0.0, lo_open=True, hi=1000.0)
 
     def __post_init__(self) -> None:
         for name in ("wheelbase", "length", "width", "max_speed", "max_accel", "max_steer",
