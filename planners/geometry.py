@@ -26,6 +26,25 @@ def _floordiv(a: int, b: int) -> int:
 
 
 @njit(cache=True)
+def _column_rows(c: int, x0: int, y0: int, x1: int, y1: int) -> tuple[int, int]:
+    """Rows ``[r_lo, r_hi]`` of column ``c`` touched by the centre-to-centre segment
+    ``(x0, y0)→(x1, y1)`` with ``x0 < x1``, in doubled coordinates (centres at odd numbers, cell ``c``
+    spans ``[2c, 2c + 2]``): ``y`` (doubled) ``= N / DX`` with ``N = Y0·DX + (X − X0)·DY``."""
+    X0 = 2 * x0 + 1
+    Y0 = 2 * y0 + 1
+    DX = 2 * (x1 - x0)  # > 0
+    DY = 2 * (y1 - y0)
+    xa = max(2 * c, X0)
+    xb = min(2 * c + 2, X0 + DX)
+    na = Y0 * DX + (xa - X0) * DY
+    nb = Y0 * DX + (xb - X0) * DY
+    if na > nb:
+        na, nb = nb, na
+    # rows r with 2r <= yb and 2r + 2 >= ya  ->  r in [ceil(ya/2) - 1, floor(yb/2)]
+    return -_floordiv(-na, 2 * DX) - 1, _floordiv(nb, 2 * DX)
+
+
+@njit(cache=True)
 def segment_is_free(blocked: np.ndarray, x0: int, y0: int, x1: int, y1: int) -> bool:
     """True if every cell the centre-to-centre segment (x0,y0)→(x1,y1) touches is free.
 
@@ -42,23 +61,9 @@ def segment_is_free(blocked: np.ndarray, x0: int, y0: int, x1: int, y1: int) -> 
             if blocked[y, x0]:
                 return False
         return True
-    # doubled coordinates: centres at odd numbers, cell c spans [2c, 2c + 2]
-    X0 = 2 * x0 + 1
-    Y0 = 2 * y0 + 1
-    DX = 2 * (x1 - x0)  # > 0
-    DY = 2 * (y1 - y0)
     for c in range(x0, x1 + 1):
-        xa = max(2 * c, X0)
-        xb = min(2 * c + 2, X0 + DX)
-        # y (doubled) = N / DX with N = Y0*DX + (X - X0)*DY
-        na = Y0 * DX + (xa - X0) * DY
-        nb = Y0 * DX + (xb - X0) * DY
-        if na > nb:
-            na, nb = nb, na
-        # rows r with 2r <= yb and 2r + 2 >= ya  ->  r in [ceil(ya/2) - 1, floor(yb/2)]
         # both ends are centres inside the map, so 0 <= r_lo and r_hi < h
-        r_lo = -_floordiv(-na, 2 * DX) - 1
-        r_hi = _floordiv(nb, 2 * DX)
+        r_lo, r_hi = _column_rows(c, x0, y0, x1, y1)
         for r in range(r_lo, r_hi + 1):
             if blocked[r, c]:
                 return False
@@ -78,19 +83,8 @@ def _supercover(x0: int, y0: int, x1: int, y1: int) -> np.ndarray:
             out[n, 1] = y
             n += 1
         return out[:n]
-    X0 = 2 * x0 + 1
-    Y0 = 2 * y0 + 1
-    DX = 2 * (x1 - x0)
-    DY = 2 * (y1 - y0)
     for c in range(x0, x1 + 1):
-        xa = max(2 * c, X0)
-        xb = min(2 * c + 2, X0 + DX)
-        na = Y0 * DX + (xa - X0) * DY
-        nb = Y0 * DX + (xb - X0) * DY
-        if na > nb:
-            na, nb = nb, na
-        r_lo = -_floordiv(-na, 2 * DX) - 1
-        r_hi = _floordiv(nb, 2 * DX)
+        r_lo, r_hi = _column_rows(c, x0, y0, x1, y1)
         for r in range(r_lo, r_hi + 1):
             out[n, 0] = c
             out[n, 1] = r

@@ -140,6 +140,19 @@ def ray_circle(ox: float, oy: float, dx: float, dy: float, cx: float, cy: float,
 
 
 @njit(cache=True)
+def _slab(r: float, u: float, half: float, t0: float, t1: float) -> tuple[float, float, bool]:
+    """The ray parameters ``[t0, t1]`` clipped to the slab ``|r + t·u| <= half`` (one axis of a box,
+    in its frame), and whether a ray parallel to the slab misses it."""
+    if u != 0.0:
+        a = (-half - r) / u
+        b = (half - r) / u
+        if a > b:
+            a, b = b, a
+        return max(t0, a), min(t1, b), False
+    return t0, t1, abs(r) > half
+
+
+@njit(cache=True)
 def ray_box(ox: float, oy: float, dx: float, dy: float, cx: float, cy: float, ang: float,
             hl: float, hw: float) -> float:
     """Smallest ``t >= 0`` at which the ray enters the oriented rectangle (slab method)."""
@@ -150,25 +163,11 @@ def ray_box(ox: float, oy: float, dx: float, dy: float, cx: float, cy: float, an
     ry = -(ox - cx) * s + (oy - cy) * c
     ux = dx * c + dy * s
     uy = -dx * s + dy * c
-    t0 = -INF
-    t1 = INF
-    if ux != 0.0:
-        a = (-hl - rx) / ux
-        b = (hl - rx) / ux
-        if a > b:
-            a, b = b, a
-        t0 = max(t0, a)
-        t1 = min(t1, b)
-    elif abs(rx) > hl:
+    t0, t1, miss = _slab(rx, ux, hl, -INF, INF)
+    if miss:
         return INF
-    if uy != 0.0:
-        a = (-hw - ry) / uy
-        b = (hw - ry) / uy
-        if a > b:
-            a, b = b, a
-        t0 = max(t0, a)
-        t1 = min(t1, b)
-    elif abs(ry) > hw:
+    t0, t1, miss = _slab(ry, uy, hw, t0, t1)
+    if miss:
         return INF
     if t1 < t0 or t1 < 0.0:
         return INF
