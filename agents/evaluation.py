@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.envs import make_env
 from agents.policies import policy_label, resolve_policy
 from agents.progress import Progress, compile_progress
 
@@ -259,25 +260,6 @@ def format_rows(rows: list[dict[str, Any]]) -> str:
 
 
 # ---------------------------------------------------------------------------------------- running
-def make_env(env_id: str, config: dict[str, Any] | None = None, render_mode: str | None = None) -> Any:
-    """``gym.make(env_id, config=config)`` with a clear ``ValueError`` for an unknown id."""
-    import gymnasium as gym
-
-    import bjadwa_env
-
-    if not isinstance(env_id, str):
-        raise ValueError(f"env id must be a string, got {type(env_id).__name__}")
-    try:
-        gym.spec(env_id)
-    except gym.error.Error as exc:
-        raise ValueError(f"unknown env id {env_id!r}; the bjadwa ids are {', '.join(bjadwa_env.ENV_IDS)}"
-                         ) from exc
-    kwargs: dict[str, Any] = {"render_mode": render_mode}
-    if config:
-        kwargs["config"] = config
-    return gym.make(env_id, **kwargs)
-
-
 def run_episode(env: Any, policy: Any, seed: int, keep_trace: bool = False,
                 frame_hook: Any = None) -> tuple[dict[str, Any], Trace | None]:
     """One seeded episode; returns its row (see the module docstring) and optionally its trace.

@@ -2,7 +2,7 @@
 trained policy as an SB3-style ``predict`` for :mod:`agents.evaluation`.
 
 :func:`train_rllib` registers the env with ``ray.tune.registry.register_env`` around
-``gym.make(env_id, config=...)`` (:func:`agents.training.make_env`), runs PPO iterations on
+``gym.make(env_id, config=...)`` (:func:`agents.envs.make_env`), runs PPO iterations on
 ``num_env_runners`` EnvRunner actors (0: sampling in this process) until ``timesteps`` env steps are
 sampled, and writes under ``log_dir``:
 
@@ -70,7 +70,7 @@ def env_name(env_id: str) -> str:
 
 def _env_creator(env_context: Any) -> Any:
     """The RLlib env creator: ``gym.make(env_id, config=...)`` from the EnvContext."""
-    from agents.training import make_env
+    from agents.envs import make_env
 
     return make_env(env_context["env_id"], env_context.get("config"))
 
@@ -164,7 +164,7 @@ def train_rllib(env_id: str, timesteps: int, num_env_runners: int = 1, seed: int
     ``log_dir/bjadwa_rllib.json``) with the progress rows and the measured env steps per second.
     """
     from agents.distributed import init_ray
-    from agents.evaluation import make_env
+    from agents.envs import make_env
 
     if algo not in RLLIB_ALGORITHMS:
         raise ValueError(f"RLlib engine: unknown algo {algo!r}; choose from {', '.join(RLLIB_ALGORITHMS)}")

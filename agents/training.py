@@ -4,7 +4,7 @@
 env — SB3 refuses a Gymnasium ``VectorEnv``), logs to CSV, TensorBoard and stdout, evaluates
 every ``eval_freq`` steps on a separate seeded env (``eval/success_rate`` from
 ``info["is_success"]``), saves checkpoints, the best model and the final model, and can start from
-a behaviour-cloned model (``init=``, see :mod:`agents.imitation`).
+a behaviour-cloned model (``init=``, see :mod:`agents.bc` and :mod:`agents.dagger`).
 
 **Security.** A stable-baselines3 ``.zip`` holds pickled Python objects: :func:`load_policy`
 unpickles it, which runs code from the file. Only load model files you trust. Nothing here loads
@@ -33,6 +33,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from agents.envs import make_env
 from agents.provenance import provenance
 
 #: algorithm name -> stable-baselines3 class name
@@ -72,34 +73,9 @@ def algorithm_class(algo: str) -> type:
     return getattr(stable_baselines3, ALGORITHMS[algo.lower()])
 
 
-def ensure_registered(env_id: str) -> None:
-    """Import ``bjadwa_env`` (which registers the ``bjadwa/*`` ids) when ``env_id`` needs it.
-
-    Gymnasium 1.x has no plugin entry points, so a fresh (sub)process must import the package
-    before ``gym.make``. Ids of the form ``"module:name"`` are left to Gymnasium.
-    """
-    if env_id.startswith("bjadwa/") and env_id not in gym.registry:
-        import bjadwa_env  # noqa: F401  (registers the ids)
-
-
-def make_env(env_id: str, config: dict[str, Any] | None = None, frames: int = 1, **kwargs: Any) -> gym.Env:
-    """``gym.make(env_id, config=config, **kwargs)`` with the bjadwa ids registered first, wrapped
-    in :class:`bjadwa_env.wrappers.FrameStack` when ``frames > 1``.
-
-    ``config`` is passed only when given, so built-in Gymnasium envs (which take no ``config``)
-    work too. Module-level, hence picklable for ``SubprocVecEnv`` workers.
-    """
-    from bjadwa_env.wrappers import stack_frames
-
-    ensure_registered(env_id)
-    if config is not None:
-        kwargs["config"] = copy.deepcopy(config)
-    return stack_frames(gym.make(env_id, **kwargs), frames)
-
-
 def model_frames(model) -> int:
     """How many stacked observation frames ``model`` was trained on (1 unless set by
-    :func:`agents.imitation.behaviour_clone` or :func:`train` with ``frames > 1``)."""
+    :func:`agents.bc.behaviour_clone` or :func:`train` with ``frames > 1``)."""
     return int(getattr(model, "bjadwa_frames", 1))
 
 
@@ -263,7 +239,7 @@ def train(algo: str, env_id: str, total_timesteps: int, n_envs: int = 2, seed: i
             (timesteps, returns, lengths, successes), ``checkpoints/``, ``best_model.zip`` and
             ``final_model.zip``.
         config: env config dict passed to ``gym.make(env_id, config=...)``.
-        init: an SB3 model (e.g. from :func:`agents.imitation.behaviour_clone`) or the path of a
+        init: an SB3 model (e.g. from :func:`agents.bc.behaviour_clone`) or the path of a
             ``.zip`` you trust, whose policy weights initialise the new model.
         hyperparams: overrides of :data:`DEFAULT_HYPERPARAMS` (SB3 constructor keywords).
         eval_freq, n_eval_episodes: evaluate every ``eval_freq`` total steps (0 disables).

@@ -47,7 +47,7 @@ def check_env_id(env_id: str) -> None:
 
 def check_config(env_id: str, config: dict[str, Any] | None) -> None:
     """Build (and close) the env once, so a bad ``--config`` key is refused before any work."""
-    from agents.evaluation import make_env
+    from agents.envs import make_env
 
     make_env(env_id, config).close()
 
