@@ -128,7 +128,7 @@ def command_grid(model_space: Any, env: Any):
 
 class GridCommandPolicy:
     """A model with a ``MultiDiscrete([speeds, steers])`` action space (a categorical behaviour
-    clone, :func:`agents.imitation.behaviour_clone` with ``action_grid``) driving a continuous
+    clone, :func:`agents.bc.behaviour_clone` with ``action_grid``) driving a continuous
     bjadwa env: ``predict`` returns the env's ``Box`` action of the model's grid command.
 
     ``predict`` follows stable-baselines3's signature for one env (unbatched observations);

@@ -4,7 +4,7 @@
 env — SB3 refuses a Gymnasium ``VectorEnv``), logs to CSV, TensorBoard and stdout, evaluates
 every ``eval_freq`` steps on a separate seeded env (``eval/success_rate`` from
 ``info["is_success"]``), saves checkpoints, the best model and the final model, and can start from
-a behaviour-cloned model (``init=``, see :mod:`agents.bc` and :mod:`agents.dagger`).
+a behaviour-cloned model (``init=``, see :mod:`agents.bc` and :mod:`agents.aggregation`).
 
 **Security.** A stable-baselines3 ``.zip`` holds pickled Python objects: :func:`load_policy`
 unpickles it, which runs code from the file. Only load model files you trust. Nothing here loads

@@ -81,10 +81,10 @@ SELECT_SEED = 1000
 #: per-scenario cloning recipe (``--obs``/``--frames``/``--first``/``--rounds`` override it): the
 #: observation, stacked frames, expert-driven episodes, DAgger rounds (clone-driven episodes per
 #: round) — 200 expert-labelled episodes in all — and the DART noise (action std) executed on top
-#: of the expert's labels in its own episodes; ``"options"``: further keyword arguments of
-#: :func:`agents.imitation.dagger` (e.g. ``clone_candidates``, ``failure_drop``, ``clone_seed``,
-#: ``action_grid``), which hands those of :func:`agents.imitation.behaviour_clone` (e.g.
-#: ``bound_labels``, ``patience``) on to every iterate
+#: of the expert's labels in its own episodes; ``"options"``: further fields of
+#: :class:`agents.aggregation.DAggerOptions` (e.g. ``clone_candidates``, ``failure_drop``, ``clone_seed``)
+#: or of its :class:`agents.bc.BCOptions` (e.g. ``action_grid``, ``bound_labels``, ``patience``),
+#: which every iterate is cloned with
 BC_RECIPES = {
     "Oncoming": {"obs": "flat", "frames": 1, "first": 100, "rounds": [25] * 4, "dart": 0.0, "options": {}},
     # "conflict": the dict observation plus each mover's time to conflict with the ego's heading
@@ -196,7 +196,8 @@ def bc_recipe(args, name: str) -> dict:
 
 
 def stage_bc(args) -> None:
-    from agents.imitation import dagger
+    from agents.aggregation import DAggerOptions, dagger
+    from agents.bc import BCOptions
 
     results = {}
     for env_id in args.scenarios:
@@ -207,10 +208,11 @@ def stage_bc(args) -> None:
         work = args.work / name
         work.mkdir(parents=True, exist_ok=True)
         t0 = time.perf_counter()
-        model, demos = dagger(env_id, n_labelled, rounds=rounds, seed=DEMO_SEED, config=config,
-                              epochs=args.bc_epochs, hyperparams=BC_HYPERPARAMS, keep=args.keep,
-                              select_episodes=args.select_episodes, select_seed=SELECT_SEED, frames=frames,
-                              action_noise=recipe["dart"], verbose=1, **recipe["options"])
+        options = DAggerOptions(rounds=rounds, keep=args.keep, select_episodes=args.select_episodes,
+                                select_seed=SELECT_SEED, action_noise=recipe["dart"], frames=frames,
+                                bc=BCOptions(epochs=args.bc_epochs, hyperparams=BC_HYPERPARAMS))
+        model, demos = dagger(env_id, n_labelled, options.replace(**recipe["options"]), seed=DEMO_SEED,
+                              config=config, verbose=1)
         bc_s = time.perf_counter() - t0
         demos.save(work / "demos.npz")
         model.save(work / "bc_model.zip")

@@ -92,7 +92,7 @@ class MultiDiscreteAction:
     on ``[min_speed, max_speed]`` and steering ``j`` of an even grid on ``[-max_steer, max_steer]``.
 
     Not an env action type (the envs stay continuous): it is the action space of a *categorical*
-    behaviour clone (``agents.imitation.behaviour_clone(..., action_grid=(speeds, steers))``),
+    behaviour clone (``agents.bc.behaviour_clone(..., action_grid=(speeds, steers))``),
     whose speed decision — wait or go — is a choice between bins instead of a regressed mean, and
     whose steering keeps a fine grid. :meth:`to_action` gives the nearest grid command,
     :meth:`labels` does so for a batch of the env's continuous actions, and

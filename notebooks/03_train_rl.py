@@ -36,7 +36,14 @@ import gymnasium as gym
 import matplotlib.pyplot as plt
 
 import bjadwa_env  # noqa: F401  (registers the bjadwa/* ids)
-from agents import behaviour_clone, collect_demonstrations, load_policy, plot_learning_curves, train
+from agents import (
+    BCOptions,
+    behaviour_clone,
+    collect_demonstrations,
+    load_policy,
+    plot_learning_curves,
+    train,
+)
 from agents.evaluation import compare
 
 QUICK = os.environ.get("BJADWA_QUICK", "0") == "1"
@@ -71,13 +78,13 @@ print(written)
 # `collect_demonstrations` rolls out `ExpertPolicy` (BJA* + improved DWA, with privileged access to the
 # map and the movers) and records what the agent would have seen and what the expert did.
 # `behaviour_clone` fits the SB3 policy network to it in plain torch, holding out whole episodes to
-# measure generalisation.
+# measure generalisation (`BCOptions` holds the training settings, each with its documented default).
 
 # %%
 demos = collect_demonstrations(ENV_ID, n_episodes=N_DEMOS, seed=0)
 print(f"{demos.n_episodes} episodes, {demos.n_steps} steps, expert success {demos.success_rate:.0%}")
 assert demos.n_episodes == N_DEMOS and demos.success_rate >= 2 / 3
-bc = behaviour_clone(demos, algo="ppo", epochs=BC_EPOCHS, seed=0, held_out=0.2)
+bc = behaviour_clone(demos, BCOptions(algo="ppo", epochs=BC_EPOCHS, held_out=0.2), seed=0)
 bc.save(RUNS / "bc_model.zip")
 h = bc.bc_history
 plt.figure(figsize=(5, 3))

@@ -99,7 +99,7 @@ def saturated_demos():
 def test_bound_error_is_one_sided_at_the_bounds_only():
     import torch
 
-    from agents.imitation import _bound_error
+    from agents.bc import _bound_error
 
     low, high = torch.tensor([-1.0, -1.0]), torch.tensor([1.0, 1.0])
     labels = torch.tensor([[-1.0, 1.0], [-1.0, 1.0], [0.2, -0.5]])

@@ -117,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--demos-file needs --init bc")
     demos = None
     if args.init == "bc" and not args.dagger_rounds and args.demos_file and Path(args.demos_file).is_file():
-        from agents.imitation import Demonstrations
+        from agents.demonstrations import Demonstrations
 
         demos = Demonstrations.load(args.demos_file)
         demos.check_provenance(args.env, config, args.frames)
@@ -130,17 +130,19 @@ def run(args: argparse.Namespace) -> int:
         init_ray(args.address)
     init = args.init
     if init == "bc" and args.dagger_rounds:
-        from agents.imitation import dagger
+        from agents.aggregation import DAggerOptions, dagger
+        from agents.bc import BCOptions
 
-        init, demos = dagger(args.env, args.demos, rounds=args.dagger_rounds, seed=args.seed + 100_000,
-                             config=config, epochs=args.bc_epochs, hyperparams=hyperparams,
-                             keep="best" if args.select_episodes else "last",
-                             select_episodes=args.select_episodes, frames=args.frames or 1, verbose=1,
-                             progress=not args.no_progress, workers=args.workers)
+        options = DAggerOptions(rounds=args.dagger_rounds, keep="best" if args.select_episodes else "last",
+                                select_episodes=args.select_episodes, frames=args.frames or 1,
+                                bc=BCOptions(epochs=args.bc_epochs, hyperparams=hyperparams))
+        init, demos = dagger(args.env, args.demos, options, seed=args.seed + 100_000, config=config,
+                             verbose=1, progress=not args.no_progress, workers=args.workers)
         saved = demos.save(args.demos_file or log_dir / "demos.npz")
         print(f"DAgger: {demos.n_episodes} expert-labelled episodes ({demos.n_steps} steps) -> {saved}")
     elif init == "bc":
-        from agents.imitation import behaviour_clone, collect_demonstrations
+        from agents.bc import BCOptions, behaviour_clone
+        from agents.demonstrations import collect_demonstrations
 
         if demos is not None:
             print(f"loaded {demos.n_episodes} demonstrations from {args.demos_file}")
@@ -151,8 +153,8 @@ def run(args: argparse.Namespace) -> int:
             saved = demos.save(args.demos_file or log_dir / "demos.npz")
             print(f"collected {demos.n_episodes} expert episodes ({len(demos.observations)} steps, "
                   f"success {demos.success_rate:.0%}) -> {saved}")
-        init = behaviour_clone(demos, algo=args.algo, epochs=args.bc_epochs, seed=args.seed,
-                               hyperparams=hyperparams)
+        options = BCOptions(algo=args.algo, epochs=args.bc_epochs, hyperparams=hyperparams)
+        init = behaviour_clone(demos, options, seed=args.seed)
     if init is not None and not isinstance(init, str):
         hist = init.bc_history
         log_dir.mkdir(parents=True, exist_ok=True)
