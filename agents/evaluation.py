@@ -314,10 +314,7 @@ def run_episode(env: Any, policy: Any, seed: int, keep_trace: bool = False,
     }
     trace = None
     if keep_trace:
-        planner_path = None
-        planners = getattr(policy, "_planners", None)
-        if planners and planners[0] is not None:
-            planner_path = planners[0].reference_path.copy()
+        planner_path = policy.planner_path() if isinstance(policy, PlannerPolicy) else None
         trace = Trace(seed=int(seed), times=np.arange(len(states_arr)) * dt, states=states_arr,
                       actions=np.array(actions).reshape(-1, 2), movers=movers,
                       reference_path=u.reference_path, planner_path=planner_path, grid=u.grid, goal=u.goal)

@@ -74,6 +74,12 @@ class PlannerPolicy:
     def make_planner(self, u: Any) -> BJADWAPlanner:
         raise NotImplementedError
 
+    def planner_path(self, i: int = 0) -> np.ndarray | None:
+        """The reference path the planner of sub-env ``i`` follows (a fresh array), or None before
+        it has planned."""
+        planner = self._planners[i]
+        return None if planner is None else planner.reference_path.copy()
+
     # ------------------------------------------------------------------ SB3 interface
     def reset(self) -> None:
         """Forget every episode (the next ``predict`` replans)."""

@@ -58,11 +58,15 @@ from gymnasium import spaces
 from numba import njit
 
 from bjadwa_env.config import ObservationConfig, VehicleConfig
+from bjadwa_env.core.view import EnvView
 from planners.geometry import point_at, wrap_angle
 
 
 class FlatObservation:
-    """The default float32 ``Box`` observation (layout in the module docstring)."""
+    """The default float32 ``Box`` observation (layout in the module docstring).
+
+    ``observe(env)`` reads the env only through its public, read-only ``env.view``
+    (:class:`bjadwa_env.core.view.EnvView`); ``read(view)`` is the observation of a view."""
 
     def __init__(self, cfg: ObservationConfig, vehicle: VehicleConfig, diagonal: float):
         self.cfg = cfg
@@ -80,14 +84,19 @@ class FlatObservation:
     def space(self) -> spaces.Space:
         return self.box
 
-    def vector(self, env: Any) -> np.ndarray:
+    def vector(self, view: EnvView) -> np.ndarray:
+        """The flat ``Box`` vector of ``view``."""
         out = np.empty(self.size, dtype=np.float32)
-        _flat(out, env._state, env.goal_array, env._path, env._cum, env._s, env._lat, env._tan, self.k,
-              env._lidar, self.scales)
+        _flat(out, view.ego_state, view.goal, view.reference_path, view.path_arc_lengths, view.arc_length,
+              view.lateral_error, view.path_heading, self.k, view.lidar, self.scales)
         return out
 
     def observe(self, env: Any) -> Any:
-        return self.vector(env)
+        """The observation of ``env`` now (through ``env.view``)."""
+        return self.read(env.view)
+
+    def read(self, view: EnvView) -> Any:
+        return self.vector(view)
 
 
 class DictObservation(FlatObservation):
@@ -107,11 +116,11 @@ class DictObservation(FlatObservation):
     def space(self) -> spaces.Space:
         return self.dict_space
 
-    def observe(self, env: Any) -> Any:
+    def read(self, view: EnvView) -> Any:
         movers = np.zeros((self.km, 5), dtype=np.float32)
-        t = env.traffic
-        _nearest_movers(movers, env._state, t.pos, t.vel, t.active, self.mover_scales)
-        return {"state": self.vector(env), "movers": movers.reshape(-1)}
+        t = view.traffic
+        _nearest_movers(movers, view.ego_state, t.pos, t.vel, t.active, self.mover_scales)
+        return {"state": self.vector(view), "movers": movers.reshape(-1)}
 
 
 class ConflictObservation(DictObservation):
@@ -127,11 +136,11 @@ class ConflictObservation(DictObservation):
             "conflicts": spaces.Box(-1.0, 1.0, (7 * self.km,), dtype=np.float32),
         })
 
-    def observe(self, env: Any) -> Any:
-        obs = super().observe(env)
+    def read(self, view: EnvView) -> Any:
+        obs = super().read(view)
         conflicts = np.zeros((self.km, 7), dtype=np.float32)
-        t = env.traffic
-        _mover_conflicts(conflicts, env._state, t.pos, t.vel, t.active, t.radii(), self.conflict_params)
+        t = view.traffic
+        _mover_conflicts(conflicts, view.ego_state, t.pos, t.vel, t.active, t.radii(), self.conflict_params)
         obs["conflicts"] = conflicts.reshape(-1)
         return obs
 

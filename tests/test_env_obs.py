@@ -33,10 +33,12 @@ def test_flat_features_match_hand_computation():
     w, h = u.grid.extent
     np.testing.assert_allclose(obs[4:6], _ego_frame(u, u.goal) / np.hypot(w, h), atol=1e-6)
     for k in range(3):
-        p = point_at(u._path, u._cum, info["arc_length"] + (k + 1) * cfg.path_spacing)
+        view = u.view
+        s = info["arc_length"] + (k + 1) * cfg.path_spacing
+        p = point_at(view.reference_path, view.path_arc_lengths, s)
         expected = np.clip(_ego_frame(u, p) / 3.0, -1, 1)
         np.testing.assert_allclose(obs[6 + 2 * k:8 + 2 * k], expected, atol=1e-6)
-    np.testing.assert_allclose(obs[12:], np.minimum(u._lidar / cfg.lidar_range, 1.0), atol=1e-6)
+    np.testing.assert_allclose(obs[12:], np.minimum(u.view.lidar / cfg.lidar_range, 1.0), atol=1e-6)
     # the lateral error is the signed distance to the path
     d = np.min(np.hypot(*(u.reference_path - st[:2]).T))
     assert abs(info["lateral_error"]) == pytest.approx(d, abs=0.02)

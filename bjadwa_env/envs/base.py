@@ -23,6 +23,7 @@ from bjadwa_env.core.physics import World
 from bjadwa_env.core.reference import plan_reference, project
 from bjadwa_env.core.rewards import reward_terms
 from bjadwa_env.core.traffic import Traffic
+from bjadwa_env.core.view import EnvView, read_only
 from bjadwa_env.observation import observation_type
 from planners.geometry import arc_lengths, point_at
 from planners.grid import GridMap, release_caches
@@ -124,6 +125,16 @@ class BjadwaEnv(gym.Env):
     def reference_path(self) -> np.ndarray:
         """The planned global path ``(N, 2)`` in metres (a fresh array)."""
         return self._path.copy()
+
+    @property
+    def view(self) -> EnvView:
+        """This step as its readers see it, read-only, without copies (:class:`EnvView`): the ego
+        state, goal, reference path with its arc lengths and the ego's projection on it, lidar,
+        movers and grid. The observation types read the env through it."""
+        return EnvView(ego_state=read_only(self._state), goal=read_only(self.goal_array),
+                       reference_path=read_only(self._path), path_arc_lengths=read_only(self._cum),
+                       arc_length=self._s, lateral_error=self._lat, path_heading=self._tan,
+                       lidar=read_only(self._lidar), traffic=self.traffic, grid=self._layout.grid)
 
     def action_to_command(self, action: np.ndarray) -> tuple[float, float]:
         """``(v_cmd, δ_cmd)`` for an action (see ``bjadwa_env.action``)."""
