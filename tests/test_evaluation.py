@@ -126,7 +126,7 @@ def test_cli_evaluate_writes_outputs(tmp_path, capsys):
 @pytest.mark.parametrize("argv, message", [
     (["evaluate", "--policy", "bogus", "--env", ENV, "--episodes", "1"], "unknown policy 'bogus'"),
     (["evaluate", "--env", "bjadwa/Nowhere-v0", "--episodes", "1"], "unknown env id"),
-    (["evaluate", "--env", ENV, "--episodes", "-2"], "--episodes must be a positive integer"),
+    (["evaluate", "--env", ENV, "--episodes", "-2"], "--episodes must be >= 1"),
     (["demo", "--policy", "bogus"], "unknown policy 'bogus'"),
 ])
 def test_cli_bad_input_is_a_clear_error(argv, message, capsys):

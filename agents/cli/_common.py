@@ -54,9 +54,18 @@ def check_config(env_id: str, config: dict[str, Any] | None) -> None:
 
 def check_positive(**values: int | None) -> None:
     """Each ``--name`` given must be >= 1 (``None``: not given)."""
+    _check_at_least(1, values)
+
+
+def check_non_negative(**values: int | None) -> None:
+    """Each ``--name`` given must be >= 0 (``None``: not given)."""
+    _check_at_least(0, values)
+
+
+def _check_at_least(low: int, values: dict[str, int | None]) -> None:
     for name, value in values.items():
-        if value is not None and value < 1:
-            raise ValueError(f"--{name.replace('_', '-')} must be >= 1, got {value}")
+        if value is not None and value < low:
+            raise ValueError(f"--{name.replace('_', '-')} must be >= {low}, got {value}")
 
 
 def check_output_dir(path: str | Path, option: str, overwrite: bool | None = None) -> Path:

@@ -37,16 +37,14 @@ def save_gif(path: Path, frames: list, fps: float) -> Path:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from agents.cli._common import check_env_id, check_output_dir
+    from agents.cli._common import check_env_id, check_non_negative, check_output_dir, check_positive
     from agents.evaluation import EvaluationReport, format_table, make_env, run_episode
     from agents.expert import PlannerPolicy
     from agents.policies import policy_label, resolve_policy
     from agents.progress import Progress, compile_progress
 
-    if args.seed < 0:
-        raise ValueError(f"--seed must be >= 0, got {args.seed}")
-    if args.frame_every < 1:
-        raise ValueError(f"--frame-every must be >= 1, got {args.frame_every}")
+    check_non_negative(seed=args.seed)
+    check_positive(frame_every=args.frame_every)
     check_env_id(args.env)
     out = check_output_dir(args.out, "--out")
     t0 = time.perf_counter()

@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from agents.cli._common import check_env_id, check_output_dir, json_arg
+from agents.cli._common import check_env_id, check_non_negative, check_output_dir, check_positive, json_arg
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -36,10 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from agents.evaluation import compare
 
-    if args.episodes < 1:
-        raise ValueError(f"--episodes must be a positive integer, got {args.episodes}")
-    if args.seed < 0:
-        raise ValueError(f"--seed must be >= 0, got {args.seed}")
+    check_positive(episodes=args.episodes)
+    check_non_negative(seed=args.seed)
     check_env_id(args.env)
     config = json_arg(args.config, "config")
     out = check_output_dir(args.out, "--out") if args.out else None

@@ -20,6 +20,7 @@ from pathlib import Path
 from agents.cli._common import (
     check_config,
     check_env_id,
+    check_non_negative,
     check_output_dir,
     check_positive,
     json_arg,
@@ -101,10 +102,9 @@ def run(args: argparse.Namespace) -> int:
 
     check_positive(timesteps=args.timesteps, n_envs=args.n_envs, demos=args.demos, bc_epochs=args.bc_epochs,
                    frames=args.frames, eval_episodes=args.eval_episodes)
-    for name in ("seed", "dagger_rounds", "select_episodes", "vf_warmup", "eval_freq", "checkpoint_freq"):
-        value = getattr(args, name)
-        if value is not None and value < 0:
-            raise ValueError(f"--{name.replace('_', '-')} must be >= 0, got {value}")
+    check_non_negative(seed=args.seed, dagger_rounds=args.dagger_rounds, select_episodes=args.select_episodes,
+                       vf_warmup=args.vf_warmup, eval_freq=args.eval_freq,
+                       checkpoint_freq=args.checkpoint_freq)
     check_env_id(args.env)
     config = json_arg(args.config, "config")
     hyperparams = json_arg(args.hyperparams, "hyperparams")

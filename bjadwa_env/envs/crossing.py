@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from bjadwa_env.config import CrossingConfig
-from bjadwa_env.core.traffic import BOX, FLOW, Lanes, Traffic
+from bjadwa_env.core.traffic import FLOW, Lanes
 from bjadwa_env.envs.base import BjadwaEnv, Layout
-from bjadwa_env.envs.oncoming import _cells
+from bjadwa_env.envs.roads import car_traffic, cells, fill_lane, lane_cells
 from planners.grid import GridMap
 
 
@@ -26,22 +26,26 @@ class CrossingEnv(BjadwaEnv):
 
     ## Action Space
 
-    ``Box(-1, 1, (2,), float32)``: commanded speed and steering angle, mapped linearly onto
-    ``[min_speed, max_speed]`` and ``[-max_steer, max_steer]`` (``env.unwrapped.action_to_command``);
-    the acceleration and steering-rate limits apply. Out-of-range values are clipped; NaN/inf raise
-    ``ValueError``.
+    The speed and steering commands of the default continuous action (``Box(-1, 1, (2,), float32)``,
+    scaled onto the car's speed and steering ranges with its acceleration and steering-rate
+    limits; ``env.unwrapped.action_to_command`` gives the command of an action; values out of range
+    are clipped, NaN/inf are a ``ValueError``). Crossing the main road is a matter of the speed
+    command: when to go, and how fast through the gap.
 
     ## Observation Space
 
-    ``"flat"`` (default): ``Box`` float32 of 48 values — speed, steering, lateral and heading
-    error, goal in the ego frame, 5 path points ahead in the ego frame, 32 lidar ranges (layout in
-    ``bjadwa_env.observation``); ``"dict"`` adds the nearest movers. ``"conflict"`` adds
-    each of those movers' time to conflict with the ego's heading line.
+    By ``config["observation"]["type"]`` (layouts in ``bjadwa_env.observation``): ``"flat"``, 48
+    float32 values of the ego's tracking state, the goal, the path ahead and 32 lidar ranges, in
+    which the main-road cars show only as lidar returns; ``"dict"``, which adds the nearest cars of
+    both lanes with their velocities; and ``"conflict"``, which adds for each of them the time to
+    conflict with the ego's heading line (the gap-acceptance cue this scene turns on).
 
     ## Rewards
 
-    ``progress · Δs⁺ + goal · [reached] + collision · [collided] + time + comfort`` with the
-    weights of ``config["reward"]``; every term is in ``info["reward_terms"]``.
+    The shared terms, weighted by ``config["reward"]`` and listed per step in
+    ``info["reward_terms"]``: progress along the reference path ``Δs⁺``, a goal bonus, a collision
+    penalty (a car hit in the crossing ends the episode), a time cost and a comfort cost on speed
+    and steering changes.
 
     ## Starting State
 
@@ -51,22 +55,21 @@ class CrossingEnv(BjadwaEnv):
 
     ## Episode End
 
-    Terminated at the goal (``info["is_success"]``) or on a collision (``info["collision"]``:
-    ``"static"`` / ``"moving"``, with ``info["collision_ego_moving"]``); truncated by the registered
-    ``TimeLimit`` of 600 steps (60 s).
+    Success once the ego is within ``goal_tolerance`` of the goal at the top
+    (``info["is_success"]``); termination on touching the blocked land beside the roads
+    (``info["collision"] == "static"``) or a car (``"moving"``; ``info["collision_ego_moving"]``
+    says whether the ego was moving); truncation after 600 steps (60 s, the registered
+    ``TimeLimit``).
 
     ## Arguments
 
-    ``gym.make("bjadwa/Crossing-v0", render_mode=..., config={...})`` with the keys of
-    :class:`bjadwa_env.config.CrossingConfig`; unknown keys or out-of-range values raise
-    ``ValueError`` naming the key.
-
-    Top-level keyword arguments are shorthand for config keys (``gym.make(id, cars_per_lane=4,
-    observation={"lidar_beams": 16})``); one that contradicts ``config=`` is a ``ValueError``.
+    ``config={...}`` with the keys of :class:`bjadwa_env.config.CrossingConfig` (the table below;
+    validated, a bad key or value is a ``ValueError`` naming it) and ``render_mode``; keyword
+    arguments set top-level keys, e.g. ``gym.make("bjadwa/Crossing-v0", cars_per_lane=4)``.
 
     ## Version History
 
-    * v0: initial version.
+    * v0: the paper's Fig. 17 scene.
     """
 
     config_class = CrossingConfig
@@ -74,14 +77,8 @@ class CrossingEnv(BjadwaEnv):
     def _map_diagonal(self) -> float:
         cfg = self.config
         res = cfg.resolution
-        n = _cells(cfg.size, res)
-        lane = _cells(cfg.lane_width, res)
-        if cfg.car_width > cfg.lane_width:
-            raise ValueError(f"config key 'car_width': {cfg.car_width} m is wider than a lane "
-                             f"('lane_width' {cfg.lane_width} m)")
-        if lane < 2:
-            raise ValueError(f"config key 'lane_width': {cfg.lane_width} m is under two cells of "
-                             f"{res} m; raise it or lower 'resolution'")
+        n = cells(cfg.size, res)
+        lane = lane_cells(cfg)
         if 2 * lane + 4 > n:
             raise ValueError(f"config key 'size': {cfg.size} m is too small for two lanes of "
                              f"{cfg.lane_width} m ('lane_width')")
@@ -98,24 +95,18 @@ class CrossingEnv(BjadwaEnv):
         res = cfg.resolution
         n, lo, lane = self._n, self._lo, self._lane
         col = lo + lane + lane // 2                 # centre of the side road's right lane (heading -y)
-        start = (col, n - 1 - _cells(1.0, res))
-        goal = (col, _cells(1.0, res))
-        hl, hw = 0.5 * cfg.car_length, 0.5 * cfg.car_width
+        start = (col, n - 1 - cells(1.0, res))
+        goal = (col, cells(1.0, res))
+        hl = 0.5 * cfg.car_length
         size = n * res
         y_upper = (lo + 0.5 * lane) * res           # -x traffic
         y_lower = (lo + 1.5 * lane) * res           # +x traffic
         lanes = Lanes.build([(-hl, y_lower, size + hl, y_lower, FLOW),
                              (size + hl, y_upper, -hl, y_upper, FLOW)])
         k = cfg.cars_per_lane
-        traffic = Traffic(lanes, np.repeat([0, 1], k), np.full(2 * k, BOX), np.tile([hl, hw], (2 * k, 1)),
-                          cfg.traffic)
+        traffic = car_traffic(lanes, np.repeat([0, 1], k), cfg)
         for ln in (0, 1):
-            s = rng.uniform(0.0, cfg.traffic_gap[1])
-            for i in range(ln * k, (ln + 1) * k):
-                if s >= lanes.length[ln]:
-                    break
-                v = rng.uniform(*cfg.traffic_speed)
-                traffic.place(i, s, v, v)
-                s += rng.uniform(*cfg.traffic_gap) + cfg.car_length
+            fill_lane(traffic, rng, ln, range(ln * k, (ln + 1) * k), cfg.traffic_gap, cfg.traffic_speed,
+                      cfg.car_length)
         return Layout(self._grid, start, goal, -0.5 * np.pi, traffic, np.array([cfg.traffic_gap] * 2),
                       np.array([cfg.traffic_speed] * 2))

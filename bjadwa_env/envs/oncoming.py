@@ -5,13 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from bjadwa_env.config import OncomingConfig
-from bjadwa_env.core.traffic import BOX, FLOW, Lanes, Traffic
+from bjadwa_env.core.traffic import FLOW, Lanes
 from bjadwa_env.envs.base import BjadwaEnv, Layout
+from bjadwa_env.envs.roads import car_traffic, cells, fill_lane, lane_cells
 from planners.grid import GridMap
-
-
-def _cells(metres: float, res: float) -> int:
-    return max(1, int(round(metres / res)))
 
 
 class OncomingEnv(BjadwaEnv):
@@ -83,15 +80,9 @@ class OncomingEnv(BjadwaEnv):
     def _map_diagonal(self) -> float:
         cfg = self.config
         res = cfg.resolution
-        self._w = _cells(cfg.road_length, res)
-        self._lane = _cells(cfg.lane_width, res)
+        self._w = cells(cfg.road_length, res)
+        self._lane = lane_cells(cfg)
         self._h = 2 * self._lane + 2
-        if cfg.car_width > cfg.lane_width:
-            raise ValueError(f"config key 'car_width': {cfg.car_width} m is wider than a lane "
-                             f"('lane_width' {cfg.lane_width} m)")
-        if self._lane < 2:
-            raise ValueError(f"config key 'lane_width': {cfg.lane_width} m is under two cells of "
-                             f"{res} m; raise it or lower 'resolution'")
         return float(np.hypot(self._w * res, self._h * res))
 
     def _generate(self, rng: np.random.Generator) -> Layout:
@@ -102,32 +93,25 @@ class OncomingEnv(BjadwaEnv):
         blocked[0, :] = True
         blocked[h - 1, :] = True
         ego_row = lane + 1 + lane // 2             # its centre row
-        start = (_cells(1.0, res), ego_row)
-        goal = (w - 1 - _cells(1.0, res), ego_row)
-        x = _cells(5.0, res)            # room to approach (and wait) before the first obstacle
-        end_margin = _cells(4.0, res)
+        start = (cells(1.0, res), ego_row)
+        goal = (w - 1 - cells(1.0, res), ego_row)
+        x = cells(5.0, res)            # room to approach (and wait) before the first obstacle
+        end_margin = cells(4.0, res)
         for _ in range(cfg.parked_obstacles):
-            length = _cells(rng.uniform(*cfg.parked_length), res)
+            length = cells(rng.uniform(*cfg.parked_length), res)
             room = (w - end_margin - length) - x
             if room < 0:
                 break
             x0 = x + int(rng.integers(0, max(1, room // max(1, cfg.parked_obstacles)) + 1))
             blocked[lane + 2:h - 1, x0:x0 + length] = True   # the ego's lane but its cell by the centre line
-            x = x0 + length + _cells(2.5, res)
+            x = x0 + length + cells(2.5, res)
         grid = GridMap(blocked, res, "oncoming-road")
         # the oncoming lane: right edge -> left edge, at the centre of the upper lane
         y = (1 + 0.5 * lane) * res
-        hl, hw = 0.5 * cfg.car_length, 0.5 * cfg.car_width
+        hl = 0.5 * cfg.car_length
         lanes = Lanes.build([(w * res + hl, y, -hl, y, FLOW)])
         m = cfg.max_oncoming
-        traffic = Traffic(lanes, np.zeros(m, dtype=np.int64), np.full(m, BOX),
-                          np.tile([hl, hw], (m, 1)), cfg.traffic)
-        s = rng.uniform(0.0, cfg.oncoming_gap[1])
-        for i in range(m):
-            if s >= lanes.length[0]:
-                break
-            v = rng.uniform(*cfg.oncoming_speed)
-            traffic.place(i, s, v, v)
-            s += rng.uniform(*cfg.oncoming_gap) + cfg.car_length
+        traffic = car_traffic(lanes, np.zeros(m, dtype=np.int64), cfg)
+        fill_lane(traffic, rng, 0, range(m), cfg.oncoming_gap, cfg.oncoming_speed, cfg.car_length)
         return Layout(grid, start, goal, 0.0, traffic, np.array([cfg.oncoming_gap]),
                       np.array([cfg.oncoming_speed]))

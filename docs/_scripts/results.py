@@ -151,31 +151,37 @@ def bja_star(d: dict[str, Any]) -> str:
     return "\n".join(out)
 
 
+#: the columns of the post-processing table
+POSTPROCESSING_COLS: list[Col] = [
+    ("map", "map", "str"), ("planner", "planner", "str"), ("setting", "setting", "str"),
+    ("paths", "paths", "int"), ("after LOS", "ratio_redundant", ".3f"),
+    ("after Bézier", "ratio_bezier", ".3f"),
+    ("turns planner", "turns_planner", ".1f"), ("turns LOS", "turns_redundant", ".1f"),
+    ("turns Bézier", "turns_bezier", ".1f"), ("ms", "ms_total", ".2f"),
+    ("sharp / corners", lambda r: f"{r['sharp_per_path']:.1f} / {r['corners_per_path']:.1f}", "str"),
+    ("min clearance m", "min_clearance_m", ".3f"), ("÷ Theta*", "ratio_vs_theta_star", ".3f")]
+
+#: the columns of the DWA table
+DWA_COLS: list[Col] = [
+    ("env", "env_id", "str"), ("DWA", "dwa", "str"), ("calls", "calls", "int"),
+    ("commands", "samples", "int"),
+    ("horizon s", "horizon_s", ".1f"), ("movers mean", "movers_mean", ".1f"),
+    ("movers max", "movers_max", "int"), ("median ms", "median_ms", ".3f"), ("p90 ms", "p90_ms", ".3f"),
+    ("mean ms", "mean_ms", ".3f")]
+
+
 def postprocessing(d: dict[str, Any]) -> str:
-    out = ["Planner paths post-processed in the *paper* setting (no clearance or curvature limit) and "
-           "for the *car* (the default vehicle's clearance and curvature limit). Ratios are lengths "
-           "after line-of-sight removal and after the Bézier corners over the planner's length. "
-           "Reproduce: `python benchmarks/postprocessing.py --record`.\n",
-           table(d.get("rows", []), [
-               ("map", "map", "str"), ("planner", "planner", "str"), ("setting", "setting", "str"),
-               ("paths", "paths", "int"), ("after LOS", "ratio_redundant", ".3f"),
-               ("after Bézier", "ratio_bezier", ".3f"), ("turns planner", "turns_planner", ".1f"),
-               ("turns LOS", "turns_redundant", ".1f"), ("turns Bézier", "turns_bezier", ".1f"),
-               ("ms", "ms_total", ".2f"), ("sharp / corners", lambda r: f"{r['sharp_per_path']:.1f} / "
-                                          f"{r['corners_per_path']:.1f}", "str"),
-               ("min clearance m", "min_clearance_m", ".3f"), ("÷ Theta*", "ratio_vs_theta_star", ".3f")])]
-    return "\n".join(out)
+    intro = ("Planner paths post-processed in the *paper* setting (no clearance or curvature limit) and "
+             "for the *car* (the default vehicle's clearance and curvature limit). Ratios are lengths "
+             "after line-of-sight removal and after the Bézier corners over the planner's length. "
+             "Reproduce: `python benchmarks/postprocessing.py --record`.\n")
+    return "\n".join([intro, table(d.get("rows", []), POSTPROCESSING_COLS)])
 
 
 def dwa(d: dict[str, Any]) -> str:
-    return "\n".join([
-        "Milliseconds per DWA control step on the inputs recorded from the expert's seeded episodes "
-        "(replayed, compilation excluded). Reproduce: `python benchmarks/dwa.py --record`.\n",
-        table(d.get("results", []), [
-            ("env", "env_id", "str"), ("DWA", "dwa", "str"), ("calls", "calls", "int"),
-            ("commands", "samples", "int"), ("horizon s", "horizon_s", ".1f"),
-            ("movers mean", "movers_mean", ".1f"), ("movers max", "movers_max", "int"),
-            ("median ms", "median_ms", ".3f"), ("p90 ms", "p90_ms", ".3f"), ("mean ms", "mean_ms", ".3f")])])
+    intro = ("Milliseconds per DWA control step on the inputs recorded from the expert's seeded episodes "
+             "(replayed, compilation excluded). Reproduce: `python benchmarks/dwa.py --record`.\n")
+    return "\n".join([intro, table(d.get("results", []), DWA_COLS)])
 
 
 def env_throughput(d: dict[str, Any]) -> str:
