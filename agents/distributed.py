@@ -1,12 +1,12 @@
 """Episodes as Ray tasks: the ``workers=K`` of :func:`agents.evaluation.evaluate`,
-:func:`agents.evaluation.compare`, :func:`agents.imitation.collect_demonstrations` and
-:func:`agents.imitation.dagger`.
+:func:`agents.evaluation.compare`, :func:`agents.demonstrations.collect_demonstrations` and
+:func:`agents.aggregation.dagger`.
 
 The seeded episodes ``seed + i`` (``i < n``) are cut into contiguous chunks; each chunk is one Ray
 task that runs the *serial* function on its episodes (``seed = seed + start``) in a worker
 process, and the chunks' results are put back together in episode order. Every episode depends
 only on its own seed (``env.reset(seed=seed + i)``, the planner reset at its start, and in
-:func:`~agents.imitation.collect_demonstrations` a noise/mixing generator seeded per episode), so
+:func:`~agents.demonstrations.collect_demonstrations` a noise/mixing generator seeded per episode), so
 the rows are those of the serial run, in the same order; only the wall-clock columns
 (``plan_ms``, ``meta["wall_s"]``) differ.
 
@@ -183,13 +183,13 @@ def evaluate_rows(spec: Any, env_id: str, n_episodes: int, seed: int, config: di
 
 # ---------------------------------------------------------------------------- demonstrations
 def _collect_chunk(start: int, count: int, env_id: str, seed: int, kwargs: dict[str, Any]) -> Any:
-    from agents.imitation import collect_demonstrations
+    from agents.demonstrations import collect_demonstrations
 
     return collect_demonstrations(env_id, count, seed=seed + start, progress=False, **kwargs)
 
 
 def collect_parts(env_id: str, n_episodes: int, seed: int, workers: int, kwargs: dict[str, Any]) -> list:
-    """:func:`agents.imitation.collect_demonstrations` of contiguous episode chunks as Ray tasks;
+    """:func:`agents.demonstrations.collect_demonstrations` of contiguous episode chunks as Ray tasks;
     the parts in episode order (to concatenate)."""
     check_spec(kwargs.get("policy"), "expert")
     return map_chunks(_collect_chunk, n_episodes, workers, env_id, seed, kwargs)
@@ -197,9 +197,9 @@ def collect_parts(env_id: str, n_episodes: int, seed: int, workers: int, kwargs:
 
 def _success_chunk(start: int, count: int, model: Any, env_id: str, seed: int,
                    config: dict[str, Any] | None, frames: int) -> list[bool]:
+    from agents.envs import make_env
     from agents.evaluation import run_episode
     from agents.policies import env_policy
-    from agents.training import make_env
 
     env = make_env(env_id, config, frames)
     policy = env_policy(model, env)
@@ -212,6 +212,6 @@ def _success_chunk(start: int, count: int, model: Any, env_id: str, seed: int,
 def clone_successes(model: Any, env_id: str, n_episodes: int, seed: int, config: dict[str, Any] | None,
                     frames: int, workers: int) -> list[bool]:
     """Per-episode closed-loop successes of ``model`` driving alone (as
-    :func:`agents.imitation.clone_success`), the episodes run as Ray tasks."""
+    :func:`agents.bc.clone_success`), the episodes run as Ray tasks."""
     parts = map_chunks(_success_chunk, n_episodes, workers, model, env_id, seed, config, frames)
     return [s for part in parts for s in part]
