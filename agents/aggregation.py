@@ -63,18 +63,22 @@ class DAggerOptions:
         bc: how every iterate is cloned (:class:`~agents.bc.BCOptions`).
     """
 
+    # the budget (expert-driven episodes first, then the clone-driven rounds) and what is recorded
     rounds: int | tuple[int, ...] = 2
     initial_fraction: float = 0.5
+    action_noise: float = 0.0
+    frames: int = 1
+    # which clone is returned, and how it is trained apart from the data
     keep: str = "last"
     select_episodes: int = 0
     select_seed: int = 1000
-    action_noise: float = 0.0
-    frames: int = 1
+    clone_candidates: int = 1
+    clone_seed: int | None = None
+    # the weights of the clone-driven labels
     failure_weight: float = 0.0
     failure_horizon: int = 30
     failure_drop: int = 0
-    clone_seed: int | None = None
-    clone_candidates: int = 1
+    # how each iterate is cloned
     bc: BCOptions = field(default_factory=BCOptions)
 
     def __post_init__(self) -> None:
