@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from planners import GridMap, plan, segment_is_free, validate_path
-from planners.search._heap import heap4_new, heap4_pop, heap4_push, heap_new, heap_pop, heap_push
+from planners.search._heap import heap4_new, heap4_pop, heap4_push, pop, sift_up
 from planners.search.astar import move_is_free
 from planners.search.neighbourhoods import MOVES_8, MOVES_24
 from planners.search.workspace import PAD, workspace
@@ -41,17 +41,30 @@ def test_heap4_pops_in_key_order():
     assert size == 0
 
 
-def test_binary_heap_orders_by_key_then_tie():
-    keys, ties, nodes = heap_new(64)
+def test_indexed_heap4_tracks_slots_and_decreases_keys():
+    """BJA*'s open lists: ``pos`` holds every open node's slot, a decrease-key is ``sift_up`` from
+    it, and pops come in key order."""
+    rng = np.random.default_rng(4)
+    keys, nodes = heap4_new(64)
+    pos = np.full(64, -1, np.int32)
+    best: dict[int, float] = {}
     size = 0
-    entries = [(2.0, 1.0, 0), (1.0, 5.0, 1), (1.0, 2.0, 2), (3.0, 0.0, 3), (1.0, 9.0, 4)]
-    for k, t, n in entries:
-        size = heap_push(keys, ties, nodes, size, k, t, n)
+    for node in range(40):
+        best[node] = float(rng.integers(0, 1000))
+        sift_up(keys, nodes, pos, 0, size, best[node], node)
+        size += 1
+    for node in rng.permutation(40)[:15].tolist():
+        best[node] -= float(rng.integers(1, 500))
+        sift_up(keys, nodes, pos, 0, int(pos[node]), best[node], node)
+    for i in range(size):
+        assert pos[nodes[i]] == i
     order = []
     while size:
-        _, node, size = heap_pop(keys, ties, nodes, size)
-        order.append(node)
-    assert order == [2, 1, 4, 0, 3]
+        order.append(keys[0])
+        node, size = pop(keys, nodes, pos, 0, size)
+        assert best.pop(node) == order[-1]
+        assert all(pos[nodes[i]] == i for i in range(size))
+    assert order == sorted(order) and not best
 
 
 # ------------------------------------------------------------------------------ move tables

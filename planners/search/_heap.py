@@ -1,17 +1,19 @@
-"""Min-heaps on preallocated arrays, for the compiled searches (lazy deletion: stale entries are
-skipped by the caller, so no decrease-key).
+"""4-ary min-heaps on one float key in preallocated arrays, for the compiled searches.
 
-* ``heap4_*`` — a 4-ary heap on one float key: the open list of A*, BA* and Theta*. Half the
-  depth of a binary heap and one comparison per level; tie-breaking is folded into the key
-  (``F - eps·G``, see ``astar.TIE_EPS``). ``heap4_pop`` returns ``(node, size)`` only — a
-  3-tuple return stopped numba from inlining it, a large share of A*'s time; read
-  ``keys[0]`` before popping for the top key.
-* ``heap_*`` — a binary heap on ``(key, tie, node)`` (ordered by ``key``, then smaller ``tie``),
-  kept with its original signatures for the BJA* kernel.
+Half the depth of a binary heap and one comparison per level; tie-breaking is folded into the key
+(``F - eps·G``, see ``astar.TIE_EPS``). Both operations sift a "hole" instead of swapping (one
+write per level instead of three). One implementation serves two uses:
 
-Both sift a "hole" instead of swapping (one write per level instead of three). The arrays have
-a fixed capacity: size them for the worst case (a node is pushed at most once per closed
-neighbour, so ``moves × cells + 1``) — numba does not check bounds.
+* **plain** (``heap4_push`` / ``heap4_pop``): the open list of A*, BA* and Theta*, with lazy
+  deletion (stale entries are skipped by the caller, so no decrease-key). A node is pushed at most
+  once per closed neighbour, so size the arrays ``moves × cells + 1``.
+* **indexed** (``sift_up`` / ``pop`` with a ``pos`` array): BJA*'s open lists with decrease-key,
+  ``pos[base + node]`` = the node's slot while it is open (each open node is held once, so
+  ``cells + 1`` entries suffice; a decrease-key is ``sift_up`` from the node's slot).
+
+The plain heap passes ``pos=None``: the helpers are inlined into each caller, where numba prunes
+the slot writes, so they cost nothing. ``pop`` returns ``(node, size)`` only (read ``keys[0]``
+before popping for the top key). numba does not check bounds: the arrays must have room.
 """
 
 from __future__ import annotations
@@ -21,103 +23,38 @@ from numba import njit
 
 
 @njit(cache=True)
-def heap_new(capacity: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Empty heap arrays ``(keys, ties, nodes)`` with room for ``capacity`` entries."""
-    capacity = max(capacity, 16)
-    return (np.empty(capacity, np.float64), np.empty(capacity, np.float64),
-            np.empty(capacity, np.int64))
-
-
-@njit(cache=True)
-def heap_push(keys: np.ndarray, ties: np.ndarray, nodes: np.ndarray, size: int,
-              key: float, tie: float, node: int) -> int:
-    """Push and return the new size (the arrays must have room)."""
-    i = size
-    while i > 0:
-        parent = (i - 1) >> 1
-        pk = keys[parent]
-        if key < pk or (key == pk and tie < ties[parent]):
-            keys[i] = pk
-            ties[i] = ties[parent]
-            nodes[i] = nodes[parent]
-            i = parent
-        else:
-            break
-    keys[i] = key
-    ties[i] = tie
-    nodes[i] = node
-    return size + 1
-
-
-@njit(cache=True)
-def heap_pop(keys: np.ndarray, ties: np.ndarray, nodes: np.ndarray, size: int) -> tuple:
-    """Pop the minimum: returns ``(key, node, new_size)``. The heap must not be empty."""
-    key = keys[0]
-    node = nodes[0]
-    size -= 1
-    if size == 0:
-        return key, node, 0
-    # sift the last entry down from the root
-    lk = keys[size]
-    lt = ties[size]
-    ln = nodes[size]
-    i = 0
-    while True:
-        child = 2 * i + 1
-        if child >= size:
-            break
-        right = child + 1
-        if right < size:
-            rk = keys[right]
-            ck = keys[child]
-            if rk < ck or (rk == ck and ties[right] < ties[child]):
-                child = right
-        ck = keys[child]
-        if ck < lk or (ck == lk and ties[child] < lt):
-            keys[i] = ck
-            ties[i] = ties[child]
-            nodes[i] = nodes[child]
-            i = child
-        else:
-            break
-    keys[i] = lk
-    ties[i] = lt
-    nodes[i] = ln
-    return key, node, size
-
-
-# --------------------------------------------------------------------------- 4-ary, one key
-
-
-@njit(cache=True)
 def heap4_new(capacity: int) -> tuple[np.ndarray, np.ndarray]:
     """Empty 4-ary heap arrays ``(keys, nodes)`` with room for ``capacity`` entries."""
     capacity = max(capacity, 16)
     return np.empty(capacity, np.float64), np.empty(capacity, np.int32)
 
 
-@njit(cache=True)
-def heap4_push(keys: np.ndarray, nodes: np.ndarray, size: int, key: float, node: int) -> int:
-    """Push ``(key, node)`` and return the new size (the arrays must have room)."""
-    i = size
+@njit(cache=True, inline="always")
+def _place(keys: np.ndarray, nodes: np.ndarray, pos, base: int, i: int, key: float, node: int) -> None:
+    """Put ``(key, node)`` in slot ``i`` (and record the slot when the heap is indexed)."""
+    keys[i] = key
+    nodes[i] = node
+    if pos is not None:
+        pos[base + node] = i
+
+
+@njit(cache=True, inline="always")
+def sift_up(keys: np.ndarray, nodes: np.ndarray, pos, base: int, i: int, key: float, node: int) -> None:
+    """Move the hole at slot ``i`` up until ``key`` fits, then put ``(key, node)`` there: a push
+    (``i`` = the size) or, on an indexed heap, a decrease-key (``i`` = the node's slot)."""
     while i > 0:
         parent = (i - 1) >> 2
         pk = keys[parent]
-        if key < pk:
-            keys[i] = pk
-            nodes[i] = nodes[parent]
-            i = parent
-        else:
+        if not key < pk:
             break
-    keys[i] = key
-    nodes[i] = node
-    return size + 1
+        _place(keys, nodes, pos, base, i, pk, nodes[parent])
+        i = parent
+    _place(keys, nodes, pos, base, i, key, node)
 
 
-@njit(cache=True)
-def heap4_pop(keys: np.ndarray, nodes: np.ndarray, size: int) -> tuple:
-    """Pop the minimum: returns ``(node, new_size)`` (read ``keys[0]`` first for its key). The
-    heap must not be empty."""
+@njit(cache=True, inline="always")
+def pop(keys: np.ndarray, nodes: np.ndarray, pos, base: int, size: int) -> tuple:
+    """Pop the minimum: ``(node, new size)``. The heap must not be empty."""
     node = nodes[0]
     size -= 1
     lk = keys[size]
@@ -129,17 +66,27 @@ def heap4_pop(keys: np.ndarray, nodes: np.ndarray, size: int) -> tuple:
             break
         best = first
         bk = keys[first]
-        last = min(first + 4, size)
-        for j in range(first + 1, last):
+        for j in range(first + 1, min(first + 4, size)):
             if keys[j] < bk:
                 bk = keys[j]
                 best = j
-        if bk < lk:
-            keys[i] = bk
-            nodes[i] = nodes[best]
-            i = best
-        else:
+        if not bk < lk:
             break
-    keys[i] = lk
-    nodes[i] = ln
+        _place(keys, nodes, pos, base, i, bk, nodes[best])
+        i = best
+    if size > 0:
+        _place(keys, nodes, pos, base, i, lk, ln)
     return node, size
+
+
+@njit(cache=True)
+def heap4_push(keys: np.ndarray, nodes: np.ndarray, size: int, key: float, node: int) -> int:
+    """Push ``(key, node)`` on a plain heap and return the new size."""
+    sift_up(keys, nodes, None, 0, size, key, node)
+    return size + 1
+
+
+@njit(cache=True)
+def heap4_pop(keys: np.ndarray, nodes: np.ndarray, size: int) -> tuple:
+    """Pop the minimum of a plain heap: ``(node, new size)`` (read ``keys[0]`` first for its key)."""
+    return pop(keys, nodes, None, 0, size)

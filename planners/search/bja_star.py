@@ -69,7 +69,7 @@ from planners.checks import number
 from planners.geometry import point_segment_distance, supercover
 from planners.grid import GridMap, register_cache
 from planners.result import PlanResult
-from planners.search._heap import heap4_new
+from planners.search._heap import heap4_new, pop, sift_up
 from planners.search.astar import trace_path
 from planners.search.jump_points import JumpPointSelection, jump_link_table, select_jump_points
 from planners.search.meeting_node import MeetingNode, find_meeting_node
@@ -231,62 +231,6 @@ def _norm(kind: int, dx: float, dy: float) -> float:
     return (a - b) * _SQRT5 + (2.0 * b - a) * _SQRT2          # (2,1) and (1,1) moves
 
 
-# ----------------------------------------------------------------------------- open lists
-@njit(cache=True, inline="always")
-def _sift_up(keys: np.ndarray, nodes: np.ndarray, pos: np.ndarray, base: int, i: int, key: float,
-             v: int) -> None:
-    """Move the hole at ``i`` up a 4-ary heap until ``key`` fits, then put ``(key, v)`` there,
-    keeping ``pos[base + node]`` = the node's slot."""
-    while i > 0:
-        parent = (i - 1) >> 2
-        pk = keys[parent]
-        if key < pk:
-            keys[i] = pk
-            w = nodes[parent]
-            nodes[i] = w
-            pos[base + w] = i
-            i = parent
-        else:
-            break
-    keys[i] = key
-    nodes[i] = v
-    pos[base + v] = i
-
-
-@njit(cache=True, inline="always")
-def _pop(keys: np.ndarray, nodes: np.ndarray, pos: np.ndarray, base: int, size: int) -> tuple:
-    """Pop the minimum of an indexed 4-ary heap: ``(node, new size)``."""
-    node = nodes[0]
-    size -= 1
-    lk = keys[size]
-    ln = nodes[size]
-    i = 0
-    while True:
-        first = 4 * i + 1
-        if first >= size:
-            break
-        best = first
-        bk = keys[first]
-        last = min(first + 4, size)
-        for j in range(first + 1, last):
-            if keys[j] < bk:
-                bk = keys[j]
-                best = j
-        if bk < lk:
-            keys[i] = bk
-            w = nodes[best]
-            nodes[i] = w
-            pos[base + w] = i
-            i = best
-        else:
-            break
-    if size > 0:
-        keys[i] = lk
-        nodes[i] = ln
-        pos[base + ln] = i
-    return node, size
-
-
 # ----------------------------------------------------------------------------- the search
 #: ties toward larger G folded into the open-list key, ``F - TIE_EPS·G`` (as in ``astar``): the
 #: exact mode's cost is then optimal to a relative 2^-30.
@@ -336,7 +280,7 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
     g[s] = 0.0
     par[s] = -1
     st[s] = opened
-    _sift_up(kf, nf, pos, 0, 0, 0.0, s)
+    sift_up(kf, nf, pos, 0, 0, 0.0, s)
     size_f = 1
     size_b = 0
     generated = 1
@@ -344,7 +288,7 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
         g[n + goal] = 0.0
         par[n + goal] = -1
         st[n + goal] = opened
-        _sift_up(kb, nb, pos, n, 0, 0.0, goal)
+        sift_up(kb, nb, pos, n, 0, 0.0, goal)
         size_b = 1
         generated += 1
     expanded = 0
@@ -365,7 +309,7 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
             if size_f == 0:
                 break
             top_f = kf[0]
-            u, size_f = _pop(kf, nf, pos, 0, size_f)
+            u, size_f = pop(kf, nf, pos, 0, size_f)
             me = 0                         # offset of this side's entries, ot: the other side's
             ot = n
             sign = 1
@@ -374,7 +318,7 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
             if size_b == 0:
                 break
             top_b = kb[0]
-            u, size_b = _pop(kb, nb, pos, n, size_b)
+            u, size_b = pop(kb, nb, pos, n, size_b)
             me = n
             ot = 0
             sign = -1
@@ -484,9 +428,9 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
                     # decrease-key: H_i depends on the node alone, so its cached value holds
                     key = ng + hb[me + v] - TIE_EPS * ng
                     if forward:
-                        _sift_up(kf, nf, pos, 0, pos[v], key, v)
+                        sift_up(kf, nf, pos, 0, pos[v], key, v)
                     else:
-                        _sift_up(kb, nb, pos, n, pos[n + v], key, v)
+                        sift_up(kb, nb, pos, n, pos[n + v], key, v)
                     generated += 1
                     continue
                 # the piecewise evaluation F = G + H_i (Eq. 1, 6, 7), computed once per node and side
@@ -522,10 +466,10 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
                 key = ng + hv - TIE_EPS * ng
                 if forward:
                     size_f += 1
-                    _sift_up(kf, nf, pos, 0, size_f - 1, key, v)
+                    sift_up(kf, nf, pos, 0, size_f - 1, key, v)
                 else:
                     size_b += 1
-                    _sift_up(kb, nb, pos, n, size_b - 1, key, v)
+                    sift_up(kb, nb, pos, n, size_b - 1, key, v)
                 generated += 1
         if met:
             break
