@@ -238,6 +238,14 @@ TIE_EPS = 2.0**-30
 
 
 @njit(cache=True)
+def _forward_first(forward: bool, u: int, v: int) -> tuple[int, int]:
+    """A link u→v found by the side expanding ``u``, as (forward-tree end, backward-tree end)."""
+    if forward:
+        return u, v
+    return v, u
+
+
+@njit(cache=True)
 def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarray, mvy: np.ndarray,
             costs: np.ndarray,
             s: int, goal: int, bidirectional: bool, exact: bool, kind: int,
@@ -394,24 +402,14 @@ def _search(masks: np.ndarray, n: int, wp: int, offs: np.ndarray, mvx: np.ndarra
                     # fast mode: the first meeting; keep the best link of this expansion
                     if ng + g[ot + v] < best:
                         best = ng + g[ot + v]
-                        if forward:
-                            meet_u = u
-                            meet_v = v
-                        else:
-                            meet_u = v
-                            meet_v = u
+                        meet_u, meet_v = _forward_first(forward, u, v)
                     met = True
                     continue
                 if not exact and ng + g[ot + v] < best:
                     # a link to a node the other side has only opened: not a meeting yet, but the
                     # cheapest such link joins the path if it beats the meeting's own
                     best = ng + g[ot + v]
-                    if forward:
-                        meet_u = u
-                        meet_v = v
-                    else:
-                        meet_u = v
-                        meet_v = u
+                    meet_u, meet_v = _forward_first(forward, u, v)
             sm = st[me + v]
             if sm == closed:
                 continue
