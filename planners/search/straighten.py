@@ -36,39 +36,36 @@ def _free(blocked: np.ndarray, path: np.ndarray, a: int, b: int) -> bool:
 
 
 @njit(cache=True)
+def _farthest_chord(blocked: np.ndarray, path: np.ndarray, a: int) -> int:
+    """The end of the chord pass 1 keeps from anchor ``a``: galloping 1, 2, 4, … nodes ahead while
+    the chord is free, then a binary search between the last free and the first blocked chord."""
+    n = path.shape[0]
+    good = a + 1                            # the path's own step is legal
+    bad = n                                 # first index known not visible (n: none yet)
+    step = 1
+    while good < n - 1:
+        c = min(good + step, n - 1)
+        if not _free(blocked, path, a, c):
+            bad = c
+            break
+        good = c
+        step *= 2
+    while bad - good > 1:
+        mid = (good + bad) >> 1
+        if _free(blocked, path, a, mid):
+            good = mid
+        else:
+            bad = mid
+    return good
+
+
+@njit(cache=True)
 def _runs(blocked: np.ndarray, path: np.ndarray) -> np.ndarray:
     """Pass 1: indices kept by galloping chords (first and last always)."""
-    n = path.shape[0]
-    keep = np.empty(n, np.int64)
-    keep[0] = 0
-    m = 1
-    a = 0
-    while a < n - 1:
-        good = a + 1                        # the path's own step is legal
-        step = 1
-        bad = n                             # first index known not visible (n: none yet)
-        while True:
-            c = min(good + step, n - 1)
-            if c <= good:
-                break
-            if _free(blocked, path, a, c):
-                good = c
-                if c == n - 1:
-                    break
-                step *= 2
-            else:
-                bad = c
-                break
-        while bad - good > 1:               # binary search between the last free and the first blocked
-            mid = (good + bad) >> 1
-            if _free(blocked, path, a, mid):
-                good = mid
-            else:
-                bad = mid
-        keep[m] = good
-        m += 1
-        a = good
-    return keep[:m]
+    kept = [0]
+    while kept[-1] < path.shape[0] - 1:
+        kept.append(_farthest_chord(blocked, path, kept[-1]))
+    return np.array(kept, np.int64)
 
 
 @njit(cache=True)
