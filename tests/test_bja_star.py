@@ -379,20 +379,21 @@ def test_meeting_weight_pulls_the_search_towards_m(den, boston):
 
 
 # ----------------------------------------------------------------------------- switches
+def _longest_six(movingai_dir, family: str, name: str):
+    """A Moving AI map and its six longest scenarios."""
+    grid = GridMap.from_movingai(movingai_dir / family / f"{name}.map")
+    scen = sorted(load_scenarios(movingai_dir / family / f"{name}.map.scen"), key=lambda s: -s.optimal_length)
+    return grid, scen[:6]
+
+
 @pytest.fixture(scope="module")
 def den(movingai_dir):
-    grid = GridMap.from_movingai(movingai_dir / "dao" / "den312d.map")
-    scen = sorted(load_scenarios(movingai_dir / "dao" / "den312d.map.scen"),
-                  key=lambda s: -s.optimal_length)[:6]
-    return grid, scen
+    return _longest_six(movingai_dir, "dao", "den312d")
 
 
 @pytest.fixture(scope="module")
 def boston(movingai_dir):
-    grid = GridMap.from_movingai(movingai_dir / "street" / "Boston_0_256.map")
-    scen = sorted(load_scenarios(movingai_dir / "street" / "Boston_0_256.map.scen"),
-                  key=lambda s: -s.optimal_length)[:6]
-    return grid, scen
+    return _longest_six(movingai_dir, "street", "Boston_0_256")
 
 
 def test_switches_change_behaviour(den):

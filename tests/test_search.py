@@ -16,6 +16,24 @@ def random_grid(rng: np.random.Generator, h: int, w: int, density: float) -> Gri
     return GridMap.from_array(rng.random((h, w)) < density)
 
 
+def random_pairs(seed: int, h: int, w: int, density: float, count: int) -> tuple[GridMap, list]:
+    """A random grid and ``count`` random pairs of its free cells (``(x, y)`` tuples)."""
+    rng = np.random.default_rng(seed)
+    grid = random_grid(rng, h, w, density)
+    free = np.argwhere(~grid.blocked)[:, ::-1]
+    return grid, [(tuple(free[i]), tuple(free[j])) for i, j in rng.integers(0, len(free), (count, 2))]
+
+
+def solved_together(grid: GridMap, pairs: list, *variants: dict):
+    """Each variant (``plan`` keyword arguments) on each pair: they all succeed or all fail;
+    yields ``(s, g, results)`` for the pairs they solve."""
+    for s, g in pairs:
+        results = [plan(grid, s, g, **v) for v in variants]
+        assert len({r.success for r in results}) == 1, (s, g)
+        if results[0].success:
+            yield s, g, results
+
+
 # ------------------------------------------------------------------------------------ heaps
 def test_heap4_pops_in_key_order():
     rng = np.random.default_rng(3)
@@ -207,10 +225,7 @@ def test_astar_rejects_bad_options():
 def test_reused_buffers_give_identical_results():
     """Buffers are reset lazily by generation stamps: a query gives the same answer whatever
     ran on the grid before it."""
-    rng = np.random.default_rng(11)
-    grid = random_grid(rng, 60, 70, 0.25)
-    free = np.argwhere(~grid.blocked)[:, ::-1]
-    pairs = [(tuple(free[i]), tuple(free[j])) for i, j in rng.integers(0, len(free), (30, 2))]
+    grid, pairs = random_pairs(11, 60, 70, 0.25, 30)
     first = [plan(grid, s, g, method="astar") for s, g in pairs]
     for s, g in pairs[::3]:
         plan(grid, g, s, method="dijkstra", neighbourhood=24)
@@ -222,48 +237,25 @@ def test_reused_buffers_give_identical_results():
         assert a.expanded == b.expanded == c.expanded
 
 
-def test_weighted_astar_is_bounded_suboptimal():
-    rng = np.random.default_rng(5)
-    grid = random_grid(rng, 64, 64, 0.3)
-    free = np.argwhere(~grid.blocked)[:, ::-1]
-    for i, j in rng.integers(0, len(free), (20, 2)):
-        s, g = tuple(free[i]), tuple(free[j])
-        opt = plan(grid, s, g, method="astar")
-        w = plan(grid, s, g, method="astar", weight=2.0)
-        assert opt.success == w.success
-        if opt.success:
-            assert opt.length - 1e-9 <= w.length <= 2.0 * opt.length + 1e-9
-            assert validate_path(grid.blocked, w.path, s, g)[0]
-
-
-def test_dijkstra_24_is_never_longer_than_8():
-    rng = np.random.default_rng(9)
-    grid = random_grid(rng, 40, 40, 0.2)
-    free = np.argwhere(~grid.blocked)[:, ::-1]
-    for i, j in rng.integers(0, len(free), (20, 2)):
-        s, g = tuple(free[i]), tuple(free[j])
-        d8 = plan(grid, s, g, method="dijkstra")
-        d24 = plan(grid, s, g, method="dijkstra", neighbourhood=24)
-        assert d8.success == d24.success
-        if d8.success:
-            assert d24.length <= d8.length + 1e-9
-            assert validate_path(grid.blocked, d24.path, s, g)[0]
+@pytest.mark.parametrize("seed, size, density, reference, variant, lo, hi", [
+    (5, 64, 0.3, "astar", {"method": "astar", "weight": 2.0}, 1.0, 2.0),        # bounded suboptimal
+    (9, 40, 0.2, "dijkstra", {"method": "dijkstra", "neighbourhood": 24}, 0.0, 1.0),  # never longer
+], ids=["weighted-astar", "dijkstra-24"])
+def test_variant_length_is_bounded_by_the_8_neighbourhood_optimum(seed, size, density, reference, variant,
+                                                                  lo, hi):
+    """``lo · optimum <= variant's length <= hi · optimum`` on random pairs, and its paths are valid."""
+    grid, pairs = random_pairs(seed, size, size, density, 20)
+    for s, g, (opt, r) in solved_together(grid, pairs, {"method": reference}, variant):
+        assert lo * opt.length - 1e-9 <= r.length <= hi * opt.length + 1e-9
+        assert validate_path(grid.blocked, r.path, s, g)[0]
 
 
 # -------------------------------------------------------------------------------------- BA*
 def test_bidirectional_matches_astar_and_reports_meeting_node():
-    rng = np.random.default_rng(21)
-    grid = random_grid(rng, 64, 64, 0.3)
-    free = np.argwhere(~grid.blocked)[:, ::-1]
+    grid, pairs = random_pairs(21, 64, 64, 0.3, 40)
     met = 0
-    for i, j in rng.integers(0, len(free), (40, 2)):
-        s, g = tuple(free[i]), tuple(free[j])
-        a = plan(grid, s, g, method="astar")
-        b = plan(grid, s, g, method="bidirectional_astar")
-        d = plan(grid, s, g, method="bidirectional_astar", heuristic="zero")
-        assert a.success == b.success == d.success
-        if not a.success:
-            continue
+    ba = {"method": "bidirectional_astar"}
+    for s, g, (a, b, d) in solved_together(grid, pairs, {"method": "astar"}, ba, {**ba, "heuristic": "zero"}):
         assert b.length == pytest.approx(a.length, abs=1e-6)
         assert d.length == pytest.approx(a.length, abs=1e-6)
         assert b.info["cost"] == pytest.approx(b.length, abs=1e-9)
@@ -290,18 +282,10 @@ def test_any_angle_planners_go_straight_on_an_open_grid():
 
 
 def test_floyd_and_theta_shorten_astar_validly():
-    rng = np.random.default_rng(4)
-    grid = random_grid(rng, 64, 64, 0.25)
-    free = np.argwhere(~grid.blocked)[:, ::-1]
+    grid, pairs = random_pairs(4, 64, 64, 0.25, 30)
     shorter = 0
-    for i, j in rng.integers(0, len(free), (30, 2)):
-        s, g = tuple(free[i]), tuple(free[j])
-        a = plan(grid, s, g, method="astar")
-        f = plan(grid, s, g, method="floyd_astar")
-        t = plan(grid, s, g, method="theta_star")
-        assert a.success == f.success == t.success
-        if not a.success:
-            continue
+    for s, g, (a, f, t) in solved_together(grid, pairs, {"method": "astar"}, {"method": "floyd_astar"},
+                                           {"method": "theta_star"}):
         for r in (f, t):
             assert validate_path(grid.blocked, r.path, s, g)[0], r.method
             assert r.length <= a.length + 1e-9
@@ -319,10 +303,7 @@ def test_threads_sharing_a_grid_get_their_own_answers():
     """Queries on one grid from several threads queue on the workspace lock."""
     from concurrent.futures import ThreadPoolExecutor
 
-    rng = np.random.default_rng(13)
-    grid = random_grid(rng, 64, 64, 0.25)
-    free = np.argwhere(~grid.blocked)[:, ::-1]
-    pairs = [(tuple(free[i]), tuple(free[j])) for i, j in rng.integers(0, len(free), (24, 2))]
+    grid, pairs = random_pairs(13, 64, 64, 0.25, 24)
     methods = ["astar", "bidirectional_astar", "theta_star"]
     serial = [plan(grid, s, g, method=m) for s, g in pairs for m in methods]
     with ThreadPoolExecutor(4) as pool:
