@@ -14,6 +14,7 @@ from planners.search.bja_star import bja_star, bja_star_1, bja_star_2, move_mask
 from planners.search.jump_points import select_jump_points
 from planners.search.meeting_node import find_meeting_node
 from planners.search.neighbourhoods import MOVES_24
+from planners.search.straighten import DEFAULT_SLACK, straighten
 
 VARIANTS = {"bja_star": bja_star, "bja_star_1": bja_star_1, "bja_star_2": bja_star_2}
 
@@ -142,7 +143,8 @@ def _is_subsequence(short: np.ndarray, long: np.ndarray) -> bool:
 def test_fast_mode_complete_valid_and_never_below_the_optimum(oracle_cases, name):
     """The fast mode's *search* path never beats the neighbourhood's optimum without jump links,
     nor that of the neighbourhood plus the query's links with them (the default); the returned
-    path is its key-node straightening: a valid sub-sequence of it, never longer."""
+    path is its key-node straightening: valid, never longer; without pass 3 (``slack=0``) a
+    sub-sequence of it."""
     checked = 0
     for blocked, s, g, nbh, dist in oracle_cases:
         if name == "bja_star_1" and nbh == 8:
@@ -159,7 +161,7 @@ def test_fast_mode_complete_valid_and_never_below_the_optimum(oracle_cases, name
                 searched = res.info.get("search_path", res.path)
                 assert ("search_path" in res.info) == (name != "bja_star_2")
                 assert validate_path(blocked, searched, s, g) == (True, "ok")
-                assert _is_subsequence(res.path, searched)
+                assert _is_subsequence(straighten(blocked, searched, slack=0.0), searched)
                 assert res.length <= PlanResult(True, searched).length + 1e-9
         if not r.success:
             continue
@@ -503,6 +505,23 @@ def test_straightening_never_lengthens_and_cuts_turns(den, boston):
             assert r.length <= raw.length + 1e-9 and r.turns <= raw.turns
         assert sum(bja_star(grid, s.start, s.goal).turns for s in scen) < \
             sum(bja_star(grid, s.start, s.goal, straighten=False).turns for s in scen)
+
+
+def test_pair_merging_trades_a_little_length_for_turns(den, boston):
+    """Pass 3 of the straightening: valid, never more turns than passes 1-2, at most ``slack``
+    longer than them and never longer than the search's path; fewer turns in total."""
+    fewer = 0
+    for grid, scen in (den, boston):
+        for sc in scen:
+            searched = bja_star(grid, sc.start, sc.goal).info["search_path"]
+            two = PlanResult(True, straighten(grid.blocked, searched, slack=0.0))
+            three = PlanResult(True, straighten(grid.blocked, searched))
+            assert validate_path(grid.blocked, three.path, sc.start, sc.goal) == (True, "ok")
+            assert three.turns <= two.turns
+            budget = min((1 + DEFAULT_SLACK) * two.length, PlanResult(True, searched).length)
+            assert three.length <= budget + 1e-9
+            fewer += two.turns - three.turns
+    assert fewer > 0
 
 
 def test_results_are_deterministic_across_reused_buffers(den):

@@ -26,8 +26,9 @@ Read top to bottom like the paper:
 
 5. **Key nodes (§2.1.2, "focus only on the key nodes").** In the fast mode the search's path is
    reduced to its key nodes by :func:`planners.search.straighten.straighten` (``straighten=True``):
-   a valid sub-sequence, never longer, with the alternating moves of a near-straight run replaced
-   by their chord (``info["search_path"]`` keeps the search's own path).
+   valid, never longer, the alternating moves of a near-straight run replaced by their chord and
+   pairs of turns merged into one where a free cell sees both neighbours (``info["search_path"]``
+   keeps the search's own path).
 
 Before any search, :func:`planners.search.reachability.reachable` (region labels cached per grid)
 answers "no path" at once when S and G lie in different free regions.
