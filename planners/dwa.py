@@ -29,7 +29,7 @@ One control step:
    running into it (a stopped car in a mover's way is hit, even if not at fault).
 4. **Scoring** (improved DWA, every term in [0, 1]; each term is a compiled function below:
    :func:`speed_term`, :func:`path_heading_term`, :func:`goal_direction_term`,
-   :func:`safety_term`, combined in :func:`_choose`):
+   :func:`safety_term`, filled in by :func:`_score` and combined in :func:`_choose`):
 
    * ``V = tanh(v_c / v_max) / tanh(1)`` — speed, Eq. 9, ``v_c`` the rollout's mean speed,
      normalised so full speed scores 1;
@@ -54,7 +54,7 @@ One control step:
    maximum over the admissible samples (Fox et al.'s normalisation): heading = ``1 − |θ_t − θ_g|/π``
    (θ_g the bearing to the rollout's local goal, placed along the path as for Eq. 11),
    dist = the rollout's smallest gap capped at ``clearance_cap``, velocity = commanded speed
-   (:func:`_score_terms`). It
+   (:func:`_score`). It
    knows no motion model: moving obstacles are seen as static at their current positions (what a
    range sensor shows), or not at all with ``movers_as_static=False``.
 5. **Choice.** The admissible sample with the highest ``G`` (the first on ties). If none is
@@ -128,13 +128,22 @@ class DWAConfig:
     """
 
     n_speed: int = 11
+    """Speeds sampled across the dynamic window."""
     n_steer: int = 21
+    """Steering angles sampled across the dynamic window."""
     horizon: float = 2.0
+    """Each command is rolled out this long (s), then braked to a stop."""
     dt: float = 0.1
+    """Rollout time step (s)."""
     window_time: float = 0.5
+    """The dynamic window: commands reachable within this time (s) at the acceleration and
+    steering-rate limits."""
     safety_margin: float = 0.05
+    """A rollout whose car discs come within this gap (m) of any obstacle is inadmissible."""
     mover_margin: float = 0.1
+    """Extra gap (m) kept from a moving obstacle."""
     n_ego_discs: int = 2
+    """Discs covering the car along its length."""
 
     def __post_init__(self) -> None:
         _check_config(self)
@@ -146,37 +155,42 @@ class DWAConfig:
 
 @dataclass(frozen=True)
 class ImprovedDWAConfig(DWAConfig):
-    """The paper's improved DWA (Eq. 9–13).
-
-    Weights: ``alpha`` goal direction A (Eq. 11), ``mu`` safety S (Eq. 12), ``lam`` speed V (Eq. 9),
-    ``eta`` path heading θ (Eq. 10). ``lookahead`` (m) places each rollout's local goal along the
-    path beyond the rollout's end (Eq. 11). ``mover_margin_growth`` (m/s) widens the margin kept from
-    a predicted mover by this much per second of prediction (its future is uncertain);
-    ``rest_horizon`` (s): where a rollout's braking tail ends, the car must be able to stand that
-    long without a predicted mover reaching it (never stop in a mover's way). ``yield_gap`` (m): a
-    mover that yields to the car (``MovingObstacles.yields``) and has it in its way is predicted to
-    stop this far before it (:func:`planners.prediction.yield_stop_times`; 0.4 m is the env's IDM jam distance
-    ``traffic.idm_min_gap``), so the car neither flees from it nor
-    refuses to stand where it will be met. ``sigma_s`` is the
-    perception range of Eq. 12 (m), ``theta_max``
-    the heading deviation of Eq. 10 that scores 0 (rad). The adaptive σ of Eq. 13 is the weight
-    shift with local density ρ (radius ``density_radius`` m, gain ``density_gain``):
-    ``μ_eff = μ(1 + κρ)``, ``λ_eff = λ(1 − min(κ, 1)ρ)``.
-    """
+    """The paper's improved DWA (Eq. 9–13): ``G = α·A + μ·S + λ·V + η·θ`` with the adaptive σ of
+    Eq. 13 read as a weight shift with the local obstacle density ρ:
+    ``μ_eff = μ(1 + κρ)``, ``λ_eff = λ(1 − min(κ, 1)ρ)`` (:meth:`effective_weights`)."""
 
     alpha: float = 1.0
+    """α, the weight of the goal direction A (Eq. 11, 13)."""
     mu: float = 0.25
+    """μ, the weight of the safety term S (Eq. 12, 13)."""
     lam: float = 0.8
+    """λ, the weight of the speed term V (Eq. 9, 13)."""
     eta: float = 0.4
+    """η, the weight of the path heading θ (Eq. 10, 13)."""
     sigma_s: float = 0.3
+    """σ_s, the perception range of the safety term S (Eq. 12, m)."""
     theta_max: float = math.pi / 2
+    """The heading deviation from the path that scores θ = 0 (Eq. 10, rad)."""
     density_radius: float = 2.0
+    """Radius (m) of the disc round the car whose covered fraction is the density ρ (Eq. 13)."""
     density_gain: float = 0.5
+    """κ, how far the density ρ shifts weight from speed to safety (Eq. 13)."""
     lookahead: float = 1.0
+    """Each rollout's local goal lies this far (m) along the path beyond its end's projection
+    (θ_g of Eq. 11)."""
     mover_margin_growth: float = 0.03
+    """The margin kept from a predicted mover widens by this much per second of prediction (m/s;
+    its future is uncertain)."""
     rest_horizon: float = 3.0
+    """Where a rollout's braking tail ends, the car must be able to stand this long (s) without a
+    predicted mover reaching it (never stop in a mover's way); 0 = off."""
     predict_movers: bool = True
+    """Predict the movers at the rollouts' future instants (else they are seen frozen)."""
     yield_gap: float = 0.4
+    """A mover that yields to the car (``MovingObstacles.yields``) and has it in its way is
+    predicted to stop this far (m) before it (:func:`planners.prediction.yield_stop_times`; the
+    env's IDM jam distance ``traffic.idm_min_gap``), so the car neither flees from it nor refuses
+    to stand where it will be met."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -196,22 +210,25 @@ class ImprovedDWAConfig(DWAConfig):
 
 @dataclass(frozen=True)
 class ClassicDWAConfig(DWAConfig):
-    """Fox, Burgard & Thrun (1997): ``G = α·heading + β·dist + γ·velocity``, fixed weights
-    (``heading_weight`` α = 2, ``clearance_weight`` β = 0.2, ``velocity_weight`` γ = 0.2 are our
-    choice: the paper gives no values for its A* + DWA baseline), terms normalised over the
-    admissible samples; ``dist`` capped at ``clearance_cap`` m. ``heading`` is the alignment of the
-    rollout's final heading with the bearing to its goal: the point ``lookahead`` m along the
-    reference path beyond the projection of the rollout's end (the same path tracking as the
-    improved DWA's Eq. 11); ``lookahead = 0`` aims every rollout at the fixed look-ahead point the
-    fusion passes as ``target`` instead. Movers are seen frozen at their current positions
-    (``movers_as_static=True``) or ignored."""
+    """Fox, Burgard & Thrun (1997): ``G = α·heading + β·dist + γ·velocity`` with fixed weights
+    (ours: the paper gives no values for its A* + DWA baseline), each term normalised by its
+    maximum over the admissible samples."""
 
     heading_weight: float = 2.0
+    """α, the weight of the heading term: the alignment of the rollout's final heading with the
+    bearing to its goal."""
     clearance_weight: float = 0.2
+    """β, the weight of the dist term: the rollout's smallest gap to any obstacle."""
     velocity_weight: float = 0.2
+    """γ, the weight of the velocity term: the commanded speed."""
     clearance_cap: float = 2.0
+    """The dist term is capped at this gap (m)."""
     movers_as_static: bool = True
+    """Movers are seen frozen at their current positions (what a range sensor shows); False: ignored."""
     lookahead: float = 1.0
+    """The heading goal of each rollout lies this far (m) along the reference path beyond its end's
+    projection (the same path tracking as the improved DWA's Eq. 11); 0 aims every rollout at the
+    fixed look-ahead point the fusion passes as ``target``."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -463,30 +480,43 @@ def _local_goal(path: np.ndarray, cum: np.ndarray, x: float, y: float, heading: 
 
 
 @njit(cache=True)
-def _score_terms(sc: Scoring, end: np.ndarray, v_c: float, d_min: float, v_cmd: float, arrived: bool,
-                 path: np.ndarray, cum: np.ndarray, target: np.ndarray, terms: np.ndarray) -> None:
-    """Fill ``terms`` (4,) of one admissible rollout ending in pose ``end``: improved A, S, V, θ
-    (Eq. 11, 12, 9, 10); classic heading, dist, velocity, 0 (Fox et al.). A rollout that
-    ``arrived`` at the goal is aligned by definition."""
-    ex, ey, eth = end[0], end[1], end[2]
-    if sc.mode == MODE_IMPROVED:
-        gx, gy, tangent = _local_goal(path, cum, ex, ey, eth, sc.lookahead)
-        terms[0] = goal_direction_term(eth, np.arctan2(gy - ey, gx - ex))     # A, Eq. 11
-        terms[1] = safety_term(d_min, sc.sigma_s)                             # S, Eq. 12
-        terms[2] = speed_term(v_c, sc.v_max)                                  # V, Eq. 9
-        terms[3] = path_heading_term(eth, tangent, sc.theta_max)              # θ, Eq. 10
-        if arrived:
-            terms[0] = 1.0
-            terms[3] = 1.0
-    else:
-        if sc.lookahead > 0.0:      # the tracker's local goal of this rollout, as for Eq. 11
-            gx, gy, _ = _local_goal(path, cum, ex, ey, eth, sc.lookahead)
+def _score(commands: np.ndarray, path: np.ndarray, cum: np.ndarray, target: np.ndarray, sc: Scoring,
+           v_sum: np.ndarray, arrived: np.ndarray, steps: int, out: Buffers) -> None:
+    """Fill ``out.terms`` of every admissible rollout from its final pose: improved A, S, V, θ
+    (Eq. 11, 12, 9, 10); classic heading, dist, velocity, 0 (Fox et al.). A rollout that arrived
+    at the goal before the horizon is aligned by definition. Inadmissible rollouts get zero terms
+    and score ``-inf``."""
+    # the tuples' fields read in the loop, bound once (each read of an array field is counted)
+    traj, terms, gap, admissible, scores = out.traj, out.terms, out.gap, out.admissible, out.scores
+    mode, sigma_s, theta_max, cap, v_max, lookahead = (sc.mode, sc.sigma_s, sc.theta_max, sc.clearance_cap,
+                                                        sc.v_max, sc.lookahead)
+    for i in range(commands.shape[0]):
+        if not admissible[i]:
+            scores[i] = -np.inf
+            for q in range(4):
+                terms[i, q] = 0.0
+            continue
+        ex, ey, eth = traj[i, steps - 1, 0], traj[i, steps - 1, 1], traj[i, steps - 1, 2]
+        d_min = gap[i]
+        early = arrived[i] < steps
+        if mode == MODE_IMPROVED:
+            gx, gy, tangent = _local_goal(path, cum, ex, ey, eth, lookahead)
+            terms[i, 0] = goal_direction_term(eth, np.arctan2(gy - ey, gx - ex))    # A, Eq. 11
+            terms[i, 1] = safety_term(d_min, sigma_s)                               # S, Eq. 12
+            terms[i, 2] = speed_term(v_sum[i] / arrived[i], v_max)                  # V, Eq. 9
+            terms[i, 3] = path_heading_term(eth, tangent, theta_max)                # θ, Eq. 10
+            if early:
+                terms[i, 0] = 1.0
+                terms[i, 3] = 1.0
         else:
-            gx, gy = target[0], target[1]
-        terms[0] = 1.0 if arrived else goal_direction_term(eth, np.arctan2(gy - ey, gx - ex))  # heading
-        terms[1] = min(max(d_min, 0.0), sc.clearance_cap)                                      # dist
-        terms[2] = v_cmd                                                                       # velocity
-        terms[3] = 0.0
+            if lookahead > 0.0:     # the tracker's local goal of this rollout, as for Eq. 11
+                gx, gy, _ = _local_goal(path, cum, ex, ey, eth, lookahead)
+            else:
+                gx, gy = target[0], target[1]
+            terms[i, 0] = 1.0 if early else goal_direction_term(eth, np.arctan2(gy - ey, gx - ex))  # heading
+            terms[i, 1] = min(max(d_min, 0.0), cap)                                               # dist
+            terms[i, 2] = commands[i, 0]                                                          # velocity
+            terms[i, 3] = 0.0
 
 
 @njit(cache=True)
@@ -494,24 +524,25 @@ def _choose(sc: Scoring, out: Buffers) -> int:
     """Combine the terms into ``G`` and return the best admissible sample (-1 if none): Eq. 13's
     ``G = α·A + μ·S + λ·V + η·θ`` (improved), or Fox et al.'s sum of terms each divided by its
     maximum over the admissible samples (classic)."""
-    n = out.scores.shape[0]
+    weights, terms, admissible, scores = sc.weights, out.terms, out.admissible, out.scores
+    n = scores.shape[0]
     norm = np.ones(4)
     if sc.mode == MODE_CLASSIC:
         for q in range(3):
             mx = 0.0
             for i in range(n):
-                if out.admissible[i] and out.terms[i, q] > mx:
-                    mx = out.terms[i, q]
+                if admissible[i] and terms[i, q] > mx:
+                    mx = terms[i, q]
             norm[q] = mx if mx > 0.0 else 1.0
     best = -1
     best_score = -np.inf
     for i in range(n):
-        if not out.admissible[i]:
+        if not admissible[i]:
             continue
         g = 0.0
         for q in range(4):
-            g += sc.weights[q] * out.terms[i, q] / norm[q]
-        out.scores[i] = g
+            g += weights[q] * terms[i, q] / norm[q]
+        scores[i] = g
         if g > best_score:
             best_score = g
             best = i
@@ -524,148 +555,191 @@ def _relevant_movers(state: np.ndarray, ro: Rollouts, mv: MoverForecast, ad: Adm
                      sc: Scoring) -> np.ndarray:
     """``relevant[k, m]``: mover disc ``m`` can come within ``clearance_cap`` of the car at step ``k``
     (the car moves at most ``v_max·t`` from where it is), so far movers cost nothing in the rollouts."""
-    nm = mv.pos.shape[0]
+    mpos, mrad, mpred, predicted = mv.pos, mv.rad, mv.pred, mv.predicted
+    nm = mpos.shape[0]
     nk = ro.steps + ro.tail_steps
     reach = ro.disc_radius + np.abs(ro.disc_offsets).max() + ad.margin
     relevant = np.zeros((nk, nm), np.bool_)
     for m in range(nm):
         for k in range(nk):
             t = (k + 1) * ro.dt
-            qx = mv.pred[k, m, 0] if mv.predicted else mv.pos[m, 0]
-            qy = mv.pred[k, m, 1] if mv.predicted else mv.pos[m, 1]
+            qx = mpred[k, m, 0] if predicted else mpos[m, 0]
+            qy = mpred[k, m, 1] if predicted else mpos[m, 1]
             d0 = np.hypot(qx - state[0], qy - state[1])
-            relevant[k, m] = (d0 - mv.rad[m] - reach - ad.mover_margin - ad.mover_growth * t
+            relevant[k, m] = (d0 - mrad[m] - reach - ad.mover_margin - ad.mover_growth * t
                               <= sc.v_max * t + sc.clearance_cap)
     return relevant
 
 
 @njit(cache=True)
-def _roll_out(state: np.ndarray, v: float, delta: float, ro: Rollouts, st: StaticScene,
-              mv: MoverForecast, ad: Admissibility, relevant: np.ndarray, kappa: float,
-              cur: np.ndarray, budget: np.ndarray, dx_: np.ndarray, dy_: np.ndarray, dd_: np.ndarray,
-              traj: np.ndarray) -> tuple[bool, float, float, float, int]:
-    """Roll the command ``(v, δ)`` out from ``state`` for ``steps`` and then its braking tail, into
-    ``traj (steps, 5)`` (``cur`` ends as the last pose), checking the car's discs against the static
-    and the predicted moving obstacles at every instant.
+def _roll_out(state: np.ndarray, commands: np.ndarray, ro: Rollouts, st: StaticScene, mv: MoverForecast,
+              ad: Admissibility, relevant: np.ndarray, out: Buffers, v_sum: np.ndarray, arrived: np.ndarray,
+              ends: np.ndarray) -> None:
+    """Roll every command ``(v, δ)`` out from ``state`` for ``steps`` and then its braking tail, into
+    ``out.traj``, checking the car's discs against the static and the predicted moving obstacles at
+    every instant.
 
-    Returns ``(ok, t_violation, d_min, v_sum, arrived)``: whether no disc came within ``margin`` of
-    an obstacle, the time of the first violation (``inf`` if none), the smallest gap and the sum of
-    speeds over the commanded steps, and the step at which the rollout reached the goal (``steps``
-    if it did not).
+    Fills ``out.admissible`` (no disc came within ``margin`` of an obstacle), ``out.ttc`` (the time
+    of the first violation, ``inf`` if none), ``out.gap`` (the smallest gap over the commanded
+    steps), ``v_sum`` (the sum of speeds over them), ``arrived`` (the step at which the rollout
+    reached the goal, ``steps`` if it did not) and ``ends`` (the last pose, where the car rests).
     """
-    nd = ro.disc_offsets.shape[0]
-    nm = mv.pos.shape[0]
-    steps = ro.steps
-    use_field = st.field.shape[0] > 1
-    bound = ro.disc_radius + np.abs(ro.disc_offsets).max()
-    goal = ro.goal
-    cur[:] = state
-    ok = True
-    t_bad = np.inf
-    dmin = np.inf
-    vsum = 0.0
-    budget[:] = -1.0
-    arrived = steps
-    for k in range(steps + ro.tail_steps):
-        if goal[2] > 0.0 and np.hypot(cur[0] - goal[0], cur[1] - goal[1]) <= goal[2] and k > 0:
-            arrived = min(k, steps)
-            for q in range(k, steps):
-                traj[q, :] = cur
-            break
-        if k < steps:
-            step_state(cur, v, delta, ro.limits, ro.dt, cur)
-            traj[k, :] = cur
-            vsum += cur[3]
-        else:
-            if cur[3] == 0.0:
+    # the tuples' fields read in the loops, bound once (each read of an array field is counted)
+    offsets, radius, limits, dt, goal = ro.disc_offsets, ro.disc_radius, ro.limits, ro.dt, ro.goal
+    steps, tail_steps = ro.steps, ro.tail_steps
+    blocked, res, clearance = st.blocked, st.res, st.clearance
+    field, fres, near, far = st.field, st.fres, st.near, st.far
+    mpos, mrad, mpred, mscale, predicted = mv.pos, mv.rad, mv.pred, mv.scale, mv.predicted
+    margin, mover_margin, mover_growth = ad.margin, ad.mover_margin, ad.mover_growth
+    traj, ttc, gap, admissible = out.traj, out.ttc, out.gap, out.admissible
+    nd = offsets.shape[0]
+    nm = mpos.shape[0]
+    use_field = field.shape[0] > 1
+    kappa = np.tan(limits[4]) / limits[0]
+    bound = radius + np.abs(offsets).max()      # the car's bounding circle
+    cur = np.empty(5)
+    budget = np.empty(nd)
+    dx_ = np.empty(nd)
+    dy_ = np.empty(nd)
+    dd_ = np.empty(nd)
+    for i in range(commands.shape[0]):
+        v, delta = commands[i, 0], commands[i, 1]
+        cur[:] = state
+        ok = True
+        t_bad = np.inf
+        dmin = np.inf
+        vsum = 0.0
+        budget[:] = -1.0
+        arr = steps
+        for k in range(steps + tail_steps):
+            if goal[2] > 0.0 and np.hypot(cur[0] - goal[0], cur[1] - goal[1]) <= goal[2] and k > 0:
+                arr = min(k, steps)
+                for q in range(k, steps):
+                    traj[i, q, :] = cur
                 break
-            step_state(cur, 0.0, delta, ro.limits, ro.dt, cur)   # braking tail
-        t = (k + 1) * ro.dt
-        c = np.cos(cur[2])
-        s = np.sin(cur[2])
-        travel = abs(cur[3]) * ro.dt
-        grow = ad.mover_margin + ad.mover_growth * t
-        dmax = -np.inf
-        for j in range(nd):
-            px = cur[0] + ro.disc_offsets[j] * c
-            py = cur[1] + ro.disc_offsets[j] * s
-            dx_[j] = px
-            dy_[j] = py
-            # static gap; skipped while a rigorous lower bound keeps the disc beyond `far`
-            budget[j] -= travel * (1.0 + abs(ro.disc_offsets[j]) * kappa)
-            if budget[j] > 0.0:
-                dj = st.far + budget[j] - ro.disc_radius
+            if k < steps:
+                step_state(cur, v, delta, limits, dt, cur)
+                traj[i, k, :] = cur
+                vsum += cur[3]
             else:
-                if use_field:
-                    val, low = field_distance(st.field, st.fres, px, py)
-                else:
-                    val, low = static_distance(st.blocked, st.res, st.clearance, px, py, st.near)
-                budget[j] = low - st.far
-                dj = val - ro.disc_radius
-            dd_[j] = dj
-            if dj > dmax:
-                dmax = dj
-        # moving obstacles at the same future instant t (constant velocity); the mover's extra
-        # margin `grow` widens with the prediction time (its future is uncertain) and the gap
-        # is reported net of it, so S sees it too. A mover that cannot come closer than the
-        # largest disc gap so far (tested against the car's bounding circle) is skipped.
-        for m in range(nm):
-            if not relevant[k, m]:
-                continue
-            if mv.predicted:
-                mx = mv.pred[k, m, 0]
-                my = mv.pred[k, m, 1]
-            else:
-                mx = mv.pos[m, 0]
-                my = mv.pos[m, 1]
-            grow_m = grow * mv.scale[m]
-            lim = dmax + mv.rad[m] + bound + grow_m
-            ex = mx - cur[0]
-            ey = my - cur[1]
-            if lim > 0.0 and ex * ex + ey * ey >= lim * lim:
-                continue
+                if cur[3] == 0.0:
+                    break
+                step_state(cur, 0.0, delta, limits, dt, cur)   # braking tail
+            t = (k + 1) * dt
+            c = np.cos(cur[2])
+            s = np.sin(cur[2])
+            travel = abs(cur[3]) * dt
+            grow = mover_margin + mover_growth * t
+            dmax = -np.inf
             for j in range(nd):
-                qx = mx - dx_[j]
-                qy = my - dy_[j]
-                dm = np.sqrt(qx * qx + qy * qy) - mv.rad[m] - ro.disc_radius - grow_m
-                if dm < dd_[j]:
-                    dd_[j] = dm
-        for j in range(nd):
-            d = dd_[j]
-            if d < ad.margin and ok:
-                ok = False
-                t_bad = t
-            if k < steps and d < dmin:
-                dmin = d
-        if not ok:
-            break
-    return ok, t_bad, dmin, vsum, arrived
+                px = cur[0] + offsets[j] * c
+                py = cur[1] + offsets[j] * s
+                dx_[j] = px
+                dy_[j] = py
+                # static gap; skipped while a rigorous lower bound keeps the disc beyond `far`
+                budget[j] -= travel * (1.0 + abs(offsets[j]) * kappa)
+                if budget[j] > 0.0:
+                    dj = far + budget[j] - radius
+                else:
+                    if use_field:
+                        val, low = field_distance(field, fres, px, py)
+                    else:
+                        val, low = static_distance(blocked, res, clearance, px, py, near)
+                    budget[j] = low - far
+                    dj = val - radius
+                dd_[j] = dj
+                if dj > dmax:
+                    dmax = dj
+            # moving obstacles at the same future instant t (constant velocity); the mover's extra
+            # margin `grow` widens with the prediction time (its future is uncertain) and the gap
+            # is reported net of it, so S sees it too. A mover that cannot come closer than the
+            # largest disc gap so far (tested against the car's bounding circle) is skipped.
+            for m in range(nm):
+                if not relevant[k, m]:
+                    continue
+                if predicted:
+                    mx = mpred[k, m, 0]
+                    my = mpred[k, m, 1]
+                else:
+                    mx = mpos[m, 0]
+                    my = mpos[m, 1]
+                grow_m = grow * mscale[m]
+                lim = dmax + mrad[m] + bound + grow_m
+                ex = mx - cur[0]
+                ey = my - cur[1]
+                if lim > 0.0 and ex * ex + ey * ey >= lim * lim:
+                    continue
+                for j in range(nd):
+                    qx = mx - dx_[j]
+                    qy = my - dy_[j]
+                    dm = np.sqrt(qx * qx + qy * qy) - mrad[m] - radius - grow_m
+                    if dm < dd_[j]:
+                        dd_[j] = dm
+            for j in range(nd):
+                d = dd_[j]
+                if d < margin and ok:
+                    ok = False
+                    t_bad = t
+                if k < steps and d < dmin:
+                    dmin = d
+            if not ok:
+                break
+        admissible[i] = ok
+        ttc[i] = t_bad
+        gap[i] = dmin
+        v_sum[i] = vsum
+        arrived[i] = arr
+        ends[i, :] = cur
 
 
 @njit(cache=True)
-def _rest_violation(pose: np.ndarray, t0: float, ro: Rollouts, mv: MoverForecast, ad: Admissibility,
-                    rest_horizon: float) -> float:
-    """Resting safely where the braking tail ends (``pose`` at time ``t0``): the time at which a
-    predicted mover first comes within ``margin`` of the resting car within ``rest_horizon`` s
-    (closest approach of a constant-velocity mover to the resting discs), ``inf`` if none does."""
-    nk = ro.steps + ro.tail_steps
-    c = np.cos(pose[2])
-    s = np.sin(pose[2])
-    for j in range(ro.disc_offsets.shape[0]):
-        px = pose[0] + ro.disc_offsets[j] * c
-        py = pose[1] + ro.disc_offsets[j] * s
-        for m in range(mv.pos.shape[0]):
-            rx = mv.pred[nk - 1, m, 0] - px
-            ry = mv.pred[nk - 1, m, 1] - py
-            vx, vy = mv.vel[m, 0], mv.vel[m, 1]
-            vv = vx * vx + vy * vy
-            tau = 0.0 if vv <= 0.0 else min(max(-(rx * vx + ry * vy) / vv, 0.0), rest_horizon)
-            qx = rx + vx * tau
-            qy = ry + vy * tau
-            grow = (ad.mover_margin + ad.mover_growth * (t0 + tau)) * mv.scale[m]
-            if np.sqrt(qx * qx + qy * qy) - mv.rad[m] - ro.disc_radius - grow < ad.margin:
-                return t0 + tau
-    return np.inf
+def _rest_and_stop(path: np.ndarray, cum: np.ndarray, ro: Rollouts, mv: MoverForecast, ad: Admissibility,
+                   arrived: np.ndarray, ends: np.ndarray, out: Buffers) -> None:
+    """The checks at the end of each admissible rollout's braking tail (pose ``ends[i]`` at time
+    ``t_end``), which make it inadmissible (``out.ttc`` the time of the violation):
+
+    * resting safely: no predicted mover may come within ``margin`` of the resting car within
+      ``rest_horizon`` s (closest approach of a constant-velocity mover to the resting discs; only
+      for movers that are predicted, and rollouts that did not arrive at the goal);
+    * the stop line: the car must come to rest before arc length ``s_stop`` along ``path``.
+    """
+    offsets, radius, steps, nk = ro.disc_offsets, ro.disc_radius, ro.steps, ro.steps + ro.tail_steps
+    mpred, mvel, mrad, mscale = mv.pred, mv.vel, mv.rad, mv.scale
+    margin, mover_margin, mover_growth, s_stop = ad.margin, ad.mover_margin, ad.mover_growth, ad.s_stop
+    admissible, ttc = out.admissible, out.ttc
+    rest_horizon = ad.rest_horizon if mv.predicted else 0.0
+    nm = mrad.shape[0]
+    t_end = nk * ro.dt
+    for i in range(ends.shape[0]):
+        if not admissible[i]:
+            continue
+        pose = ends[i]
+        ok = True
+        if rest_horizon > 0.0 and nm > 0 and arrived[i] == steps:
+            c = np.cos(pose[2])
+            s = np.sin(pose[2])
+            for j in range(offsets.shape[0]):
+                px = pose[0] + offsets[j] * c
+                py = pose[1] + offsets[j] * s
+                for m in range(nm):
+                    rx = mpred[nk - 1, m, 0] - px
+                    ry = mpred[nk - 1, m, 1] - py
+                    vx, vy = mvel[m, 0], mvel[m, 1]
+                    vv = vx * vx + vy * vy
+                    tau = 0.0 if vv <= 0.0 else min(max(-(rx * vx + ry * vy) / vv, 0.0), rest_horizon)
+                    qx = rx + vx * tau
+                    qy = ry + vy * tau
+                    grow = (mover_margin + mover_growth * (t_end + tau)) * mscale[m]
+                    if ok and np.sqrt(qx * qx + qy * qy) - mrad[m] - radius - grow < margin:
+                        ok = False
+                        ttc[i] = t_end + tau
+        # stop line: the car must come to rest (end of the braking tail) before arc length s_stop
+        if ok and s_stop >= 0.0:
+            s_fin = project_onto_polyline(path, cum, pose[0], pose[1], 0, path.shape[0])[1]
+            if s_fin > s_stop:
+                ok = False
+                ttc[i] = t_end
+        admissible[i] = ok
 
 
 # ---------------------------------------------------------------------------------------- the pass
@@ -673,8 +747,8 @@ def _rest_violation(pose: np.ndarray, t0: float, ro: Rollouts, mv: MoverForecast
 def _evaluate(state: np.ndarray, commands: np.ndarray, path: np.ndarray, target: np.ndarray,
               ro: Rollouts, st: StaticScene, mv: MoverForecast, ad: Admissibility, sc: Scoring,
               out: Buffers) -> int:
-    """Roll out, check and score every command in one pass (see the module docstring); fills
-    ``out`` and returns the best admissible index or -1.
+    """Roll out, check and score every command in one compiled pass (see the module docstring);
+    fills ``out`` and returns the best admissible index or -1.
 
     ``path`` is the stretch of the reference path ahead (θ_p of Eq. 10, the local goals of Eq. 11
     and the stop line's arc length), ``target`` the classic DWA's fixed goal when its
@@ -683,44 +757,15 @@ def _evaluate(state: np.ndarray, commands: np.ndarray, path: np.ndarray, target:
     admissible).
     """
     n = commands.shape[0]
-    nd = ro.disc_offsets.shape[0]
-    nm = mv.pos.shape[0]
-    steps = ro.steps
-    rest_horizon = ad.rest_horizon if mv.predicted else 0.0
-    relevant = _relevant_movers(state, ro, mv, ad, sc)
-    cur = np.empty(5)
-    budget = np.empty(nd)
-    dx_ = np.empty(nd)
-    dy_ = np.empty(nd)
-    dd_ = np.empty(nd)
-    npath = path.shape[0]
     cum = arc_lengths(path)
-    kappa = np.tan(ro.limits[4]) / ro.limits[0]
-    t_end = (steps + ro.tail_steps) * ro.dt
-    for i in range(n):
-        ok, t_bad, dmin, vsum, arrived = _roll_out(state, commands[i, 0], commands[i, 1], ro, st, mv, ad,
-                                                   relevant, kappa, cur, budget, dx_, dy_, dd_,
-                                                   out.traj[i])
-        if ok and rest_horizon > 0.0 and nm > 0 and arrived == steps:
-            t_bad = _rest_violation(cur, t_end, ro, mv, ad, rest_horizon)
-            ok = t_bad == np.inf
-        # stop line: the car must come to rest (end of the braking tail) before arc length s_stop
-        if ok and ad.s_stop >= 0.0:
-            s_fin = project_onto_polyline(path, cum, cur[0], cur[1], 0, npath)[1]
-            if s_fin > ad.s_stop:
-                ok = False
-                t_bad = t_end
-        out.ttc[i] = t_bad
-        out.admissible[i] = ok
-        out.gap[i] = dmin
-        if not ok:
-            out.scores[i] = -np.inf
-            for q in range(4):
-                out.terms[i, q] = 0.0
-            continue
-        _score_terms(sc, out.traj[i, steps - 1], vsum / arrived, dmin, commands[i, 0], arrived < steps,
-                     path, cum, target, out.terms[i])
-    return _choose(sc, out)
+    v_sum = np.empty(n)
+    arrived = np.empty(n, np.int64)
+    ends = np.empty((n, 5))
+    relevant = _relevant_movers(state, ro, mv, ad, sc)
+    _roll_out(state, commands, ro, st, mv, ad, relevant, out, v_sum, arrived, ends)    # steps 2-3
+    _rest_and_stop(path, cum, ro, mv, ad, arrived, ends, out)                            # step 3
+    _score(commands, path, cum, target, sc, v_sum, arrived, ro.steps, out)                # step 4
+    return _choose(sc, out)                                                              # Eq. 13
 
 
 # ---------------------------------------------------------------------------------------- helpers
