@@ -189,7 +189,7 @@ def main() -> None:
     path = output_path(f"evaluation{'_' + args.tag if args.tag else ''}.json", args.record)
     results_dir = path.parent
     out: dict[str, Any] = {"seed": args.seed, "config": config, "static_config": STATIC_CONFIG,
-                           "policies": POLICIES, "envs": {}, "static": {}, "runs": []}
+                           "policies": POLICIES, "envs": {}, "static": {}}
     if args.merge:
         _merge_base(path, args.seed, config)           # refuse a mismatched file before running
     save = functools.partial(_save, path, merge=args.merge, run_id=f"{os.getpid()}@{time.time():.0f}")

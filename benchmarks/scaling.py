@@ -51,12 +51,10 @@ def _load() -> float:
 def warm_up_env(env_id: str, steps: int = 50) -> float:
     """Step ``env_id`` once in this process so its numba kernels are compiled (and cached on disk for
     the Ray workers) before anything is timed; returns the seconds it took."""
-    import gymnasium as gym
-
-    import bjadwa_env  # noqa: F401  (registers the ids)
+    from agents.envs import make_env
 
     t0 = time.perf_counter()
-    env = gym.make(env_id)
+    env = make_env(env_id)
     env.reset(seed=0)
     for _ in range(steps):
         env.step(env.action_space.sample())
