@@ -168,7 +168,7 @@ def record(path: Path, section: str, name: str | None, value, results: dict | No
     return results
 
 
-def evaluate_specs(specs: dict, env_id: str, n_episodes: int, config: dict | None):
+def evaluate_specs(specs: dict, env_id: str, n_episodes: int, config: dict | None, seed: int = EVAL_SEED):
     """Evaluate policies on the same seeded episodes with :func:`agents.evaluation.compare`.
 
     Returns (name -> aggregate metrics: success rate, at-fault collisions, time to goal, ...; the
@@ -176,7 +176,7 @@ def evaluate_specs(specs: dict, env_id: str, n_episodes: int, config: dict | Non
     """
     from agents.evaluation import compare
 
-    comparison = compare(specs, env_id, n_episodes=n_episodes, seed=EVAL_SEED, config=config)
+    comparison = compare(specs, env_id, n_episodes=n_episodes, seed=seed, config=config)
     return {name: report.aggregates() for name, report in comparison.reports.items()}, comparison
 
 
@@ -221,7 +221,8 @@ def stage_bc(args) -> None:
         hist = model.bc_history
         t0 = time.perf_counter()
         specs = {"expert": "expert", "bc": str(work / "bc_model.zip")}
-        table, comparison = evaluate_specs(specs, env_id, args.eval_episodes, recipe["eval_config"])
+        table, comparison = evaluate_specs(specs, env_id, args.eval_episodes, recipe["eval_config"],
+                                           args.eval_seed)
         eval_s = time.perf_counter() - t0
         expert, bc = table["expert"], table["bc"]
         ratio = bc["success_rate"] / expert["success_rate"] if expert["success_rate"] > 0 else float("nan")
@@ -235,7 +236,7 @@ def stage_bc(args) -> None:
             "bc_epochs": args.bc_epochs, "bc_hyperparams": BC_HYPERPARAMS,
             "bc_train_loss": hist["train_loss"], "bc_val_loss": hist["val_loss"],
             "bc_val_action_mse": hist["val_action_mse"], "bc_best_epoch": hist["best_epoch"],
-            "eval_episodes": args.eval_episodes, "eval_seed": EVAL_SEED, "expert": expert, "bc": bc,
+            "eval_episodes": args.eval_episodes, "eval_seed": args.eval_seed, "expert": expert, "bc": bc,
             "bc_over_expert_success": ratio, "goal_met": bool(ratio >= 0.9),
             "wall_s": {"collect_and_clone": bc_s, "evaluate": eval_s},
         })
@@ -384,7 +385,7 @@ def stage_compare(args) -> None:
         specs = matrix_specs(args, name)
         t0 = time.perf_counter()
         config = eval_config(name, scenario_config(args, name))
-        table, comparison = evaluate_specs(specs, env_id, args.eval_episodes, config)
+        table, comparison = evaluate_specs(specs, env_id, args.eval_episodes, config, args.eval_seed)
         comparison.to_csv(episodes_path(args.out.with_name(f"{args.out.stem}_compare_{name}.json")))
         comparison.plot(args.out.parent / f"{args.out.stem}_compare")
         (args.out.with_name(f"{args.out.stem}_compare_{name}.txt")).write_text(comparison.table() + "\n")
@@ -392,7 +393,7 @@ def stage_compare(args) -> None:
         record(args.out, "compare", name, {"env_id": env_id, "config": config, "protocol": PROTOCOL.name,
                                            "train_config": train_config(name, scenario_config(args, name)),
                                            "eval_episodes": args.eval_episodes,
-                                           "eval_seed": EVAL_SEED, "table": table,
+                                           "eval_seed": args.eval_seed, "table": table,
                                            "wall_s": time.perf_counter() - t0})
 
 
@@ -407,12 +408,12 @@ def stage_generalization(args) -> None:
     t0 = time.perf_counter()
     cmp = load_results(args.out).get("compare", {}).get(name, {})
     reuse = (cmp.get("config") == configs["test"] and cmp.get("eval_episodes") == args.eval_episodes
-             and cmp.get("eval_seed") == EVAL_SEED)
+             and cmp.get("eval_seed") == args.eval_seed)
     tables = {}
     for split, config in configs.items():
         have = cmp.get("table", {}) if split == "test" and reuse else {}
         todo = {k: v for k, v in specs.items() if k not in have}
-        measured = evaluate_specs(todo, env_id, args.eval_episodes, config)[0] if todo else {}
+        measured = evaluate_specs(todo, env_id, args.eval_episodes, config, args.eval_seed)[0] if todo else {}
         tables[split] = {**have, **measured}
     table = {p: {"train": tables["train"][p], "test": tables["test"][p]} for p in specs}
     for p, row in table.items():
@@ -420,7 +421,7 @@ def stage_generalization(args) -> None:
               f"test {row['test']['success_rate']:.3f}", flush=True)
     record_nested(args.out, ("generalization", name), {
         "env_id": env_id, "train_config": configs["train"], "test_config": configs["test"],
-        "eval_episodes": args.eval_episodes, "eval_seed": EVAL_SEED, "table": table,
+        "eval_episodes": args.eval_episodes, "eval_seed": args.eval_seed, "table": table,
         "wall_s": time.perf_counter() - t0})
 
 
@@ -621,6 +622,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="DART noise on the expert-driven episodes (default: the recipe's)")
     parser.add_argument("--bc-epochs", type=int, default=80)
     parser.add_argument("--eval-episodes", type=int, default=PROTOCOL.episodes)
+    parser.add_argument("--eval-seed", type=int, default=EVAL_SEED,
+                        help="first seed of the evaluation episodes (default: the protocol's report seeds; "
+                             "tune on others, e.g. 10000, which --record refuses)")
     parser.add_argument("--ppo-steps", type=int, default=1_000_000)
     parser.add_argument("--sac-steps", type=int, default=SAC_STEPS)
     parser.add_argument("--n-envs", type=int, default=2)
@@ -636,6 +640,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="results JSON (default: rl.json in the output folder; rl_quick.json if --quick)")
     add_record_argument(parser)
     args = parser.parse_args(argv)
+    if args.record and args.eval_seed != EVAL_SEED:
+        parser.error(f"--record reports the protocol's seeds: drop --eval-seed {args.eval_seed} "
+                     f"(development seeds are for tuning; the default is {EVAL_SEED})")
     args.out = output_path("rl_quick.json" if args.quick else "rl.json", args.record, args.quick, args.out)
     args.scenarios = [env_id_of(s) for s in args.scenarios]
     args.config = OBSERVATIONS[args.obs or "flat"]
