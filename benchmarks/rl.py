@@ -160,7 +160,7 @@ def record(path: Path, section: str, name: str | None, value, results: dict | No
         results.setdefault(section, {})[name] = value
     results["machine"] = {"cpus": os.cpu_count(), "python": platform.python_version(),
                           "platform": platform.platform()}
-    results["provenance"] = provenance()      # of the latest write; per stage in "stage_provenance"
+    results["provenance"] = provenance()      # of the latest write; per stage run in "stages"
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
     tmp.write_text(json.dumps(results, indent=2, default=float) + "\n")
@@ -664,9 +664,9 @@ def main(argv: list[str] | None = None) -> int:
         run[stage](args)
         if stage in ("report", "budget"):
             continue
-        record(args.out, "stage_wall_s", stage, time.perf_counter() - t0)
-        record(args.out, "commands", stage, command)
-        record(args.out, "stage_provenance", stage, provenance())
+        # per stage and scenario set: runs of disjoint scenarios can go side by side into one file
+        record_nested(args.out, ("stages", stage, "+".join(short(s) for s in args.scenarios)),
+                      {"wall_s": time.perf_counter() - t0, "command": command, "provenance": provenance()})
     return 0
 
 

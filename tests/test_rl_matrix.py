@@ -56,7 +56,10 @@ def test_rl_quick_runs_every_stage_on_every_scenario_into_a_scratch_dir(tmp_path
         assert set(row) == {"train", "test"}
     # the test column is the compare stage's measurement of the same episodes
     assert gen["table"]["expert"]["test"] == results["compare"]["GridMap"]["table"]["expert"]
-    assert set(results["stage_wall_s"]) == {"bc", "scratch", "finetune", "sac", "compare", "generalization"}
+    assert set(results["stages"]) == {"bc", "scratch", "finetune", "sac", "compare", "generalization"}
+    for runs in results["stages"].values():          # one run of all four scenarios per stage
+        assert list(runs) == ["Oncoming+Crossing+Mixed+GridMap"]
+        assert runs["Oncoming+Crossing+Mixed+GridMap"]["wall_s"] > 0
     assert "GridMap" in text
     report = _run(["benchmarks/rl.py", "--quick", "--stage", "report", *scratch])
     assert "generalization" in report and "**bjadwa/Mixed-v0**" in report

@@ -259,7 +259,20 @@ def rl(d: dict[str, Any]) -> str:
                                        ("steps", "steps", "int"), ("driver success", "driver_success", "pct"),
                                        ("selection success", "select_success", "pct"),
                                        ("per cloning seed", "candidate_success", ".3f")])]
-    ppo = d.get("ppo", {})
+    training = d.get("training", {})
+    if training:
+        rows = [dict(v, run=run, scenario=name,
+                     last_success=(v.get("curve", {}).get("success_rate") or [None])[-1])
+                for name, runs in training.items() for run, v in runs.items()]
+        out += ["## Training runs\n",
+                "Every learned policy's run per scenario; the learning curve is evaluated on seeds "
+                "30000 + i, not on the report seeds.\n", table(rows, [
+                    ("scenario", "scenario", "str"), ("run", "run", "str"), ("algorithm", "algo", "str"),
+                    ("steps", "timesteps", "int"), ("budget", "budget_timesteps", "int"),
+                    ("stopped at the expert's success", "stopped_early", ""),
+                    ("last curve success", "last_success", "pct"), ("wall s", "wall_s", ".0f"),
+                    ("steps/s", "steps_per_s", "int")])]
+    ppo = d.get("ppo", {}) if not training else {}
     if ppo:
         rows = [dict(v, run=k) for k, v in ppo.items()]
         out += ["## PPO\n", table(rows, [
@@ -272,6 +285,29 @@ def rl(d: dict[str, Any]) -> str:
         out += [f"## Comparison: `{v.get('env_id', k)}`\n",
                 f"{fmt(v.get('eval_episodes'))} episodes, seeds {fmt(v.get('eval_seed'))} + i.\n",
                 table(rows, [("policy", "policy", "str"), *_agg_cols(rows)])]
+    for k, v in d.get("generalization", {}).items():
+        rows = [{"policy": p, **{f"{split}_{m}": row[split].get(m) for split in ("train", "test")
+                                 for m in ("success_rate", "at_fault_rate", "time_to_goal")}}
+                for p, row in v.get("table", {}).items()]
+        out += [f"## Generalization: `{v.get('env_id', k)}`\n",
+                f"Learned policies trained on the train maps only; {fmt(v.get('eval_episodes'))} episodes "
+                f"per split, seeds {fmt(v.get('eval_seed'))} + i.\n",
+                table(rows, [("policy", "policy", "str"),
+                             ("success, train maps", "train_success_rate", "pct"),
+                             ("success, test maps", "test_success_rate", "pct"),
+                             ("at fault, test", "test_at_fault_rate", "pct"),
+                             ("time to goal, train (s)", "train_time_to_goal", ".1f"),
+                             ("time to goal, test (s)", "test_time_to_goal", ".1f")])]
+    stages = d.get("stages", {})
+    if stages:
+        rows = [{"stage": st, "scenarios": key, "wall_s": run.get("wall_s"),
+                 "commit": str(get(run, "provenance.git_commit") or "")[:8]}
+                for st, runs in stages.items() for key, run in runs.items()]
+        total = sum(float(r["wall_s"] or 0) for r in rows)
+        out += ["## Stage runs\n", f"Wall time of each recorded stage run; {total / 3600:.2f} h in all "
+                "(runs of disjoint scenario sets may have run side by side).\n",
+                table(rows, [("stage", "stage", "str"), ("scenarios", "scenarios", "str"),
+                             ("wall s", "wall_s", ".0f"), ("commit", "commit", "str")])]
     thr = d.get("throughput", {})
     if thr:
         out += ["## PPO training throughput\n",
