@@ -189,15 +189,21 @@ def arc_lengths(path: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def project_onto_polyline(path: np.ndarray, cum: np.ndarray, x: float, y: float, first: int,
-                          stop: int) -> tuple[int, float, float, float, float, float]:
+def project_onto_polyline(path: np.ndarray, cum: np.ndarray, x: float, y: float, first: int, stop: int,
+                          by_length: bool = False) -> tuple[int, float, float, float, float, float]:
     """The point of the segments ``first <= i < stop`` of the polyline nearest ``(x, y)`` (the first
     of equally near ones; zero-length segments are skipped).
 
     Returns ``(i, s, lateral, heading, qx, qy)``: the segment, the arc length of the point ``q``, the
     signed lateral offset of ``(x, y)`` from the segment's line (positive to the left, the ``+y``
     side of a path along ``+x``), the segment's heading and ``q``; ``i = -1`` (and zeros) when no
-    segment of the range has a length."""
+    segment of the range has a length.
+
+    Two floating-point orders of the same projection (equal up to rounding): by default the
+    segment parameter ``u`` divides by the squared length ``l²`` and ``s`` interpolates ``cum``
+    (the planners'); ``by_length=True`` divides by ``l·l`` with ``l = √l²`` and takes
+    ``s = cum[i] + u·l`` (the env's). Each caller keeps the order it has always used, so that
+    results stay bit-identical across releases (docs/reproducibility.md)."""
     best = np.inf
     k = -1
     bu = 0.0
@@ -207,6 +213,9 @@ def project_onto_polyline(path: np.ndarray, cum: np.ndarray, x: float, y: float,
         l2 = sx * sx + sy * sy
         if l2 <= 0.0:
             continue
+        if by_length:
+            length = np.sqrt(l2)
+            l2 = length * length
         u = ((x - ax) * sx + (y - ay) * sy) / l2
         u = min(max(u, 0.0), 1.0)
         qx = ax + u * sx - x
@@ -220,8 +229,9 @@ def project_onto_polyline(path: np.ndarray, cum: np.ndarray, x: float, y: float,
         return -1, 0.0, 0.0, 0.0, 0.0, 0.0
     ax, ay = path[k, 0], path[k, 1]
     sx, sy = path[k + 1, 0] - ax, path[k + 1, 1] - ay
-    s = cum[k] + bu * (cum[k + 1] - cum[k])
-    lateral = (sx * (y - ay) - sy * (x - ax)) / np.sqrt(sx * sx + sy * sy)
+    length = np.sqrt(sx * sx + sy * sy)
+    s = cum[k] + bu * length if by_length else cum[k] + bu * (cum[k + 1] - cum[k])
+    lateral = (sx * (y - ay) - sy * (x - ax)) / length
     return k, s, lateral, np.arctan2(sy, sx), ax + bu * sx, ay + bu * sy
 
 

@@ -3,6 +3,8 @@ each against a brute-force computation of this file."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -67,6 +69,43 @@ def test_projection_and_point_at_against_sampling(seed):
     pts = points_at(path, cum, s)
     ref = np.stack([np.interp(s, cum, path[:, 0]), np.interp(s, cum, path[:, 1])], axis=1)
     assert np.allclose(pts, ref)
+
+
+def _projection_by_length(path, cum, x, y):
+    """The env's floating-point order of the projection, in plain Python: ``u`` over ``l·l`` with
+    ``l = √l²``, ``s = cum[i] + u·l``."""
+    best, out = math.inf, None
+    for i in range(len(path) - 1):
+        ax, ay = float(path[i, 0]), float(path[i, 1])
+        ex, ey = float(path[i + 1, 0]) - ax, float(path[i + 1, 1]) - ay
+        length = math.sqrt(ex * ex + ey * ey)
+        if length == 0.0:
+            continue
+        u = min(1.0, max(0.0, ((x - ax) * ex + (y - ay) * ey) / (length * length)))
+        qx, qy = ax + u * ex, ay + u * ey
+        d2 = (x - qx) ** 2 + (y - qy) ** 2
+        if d2 < best:
+            best = d2
+            out = (i, float(cum[i]) + u * length, (ex * (y - ay) - ey * (x - ax)) / length)
+    return out
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_projection_orders_agree_and_by_length_is_the_envs(seed):
+    rng = np.random.default_rng(seed)
+    path = np.cumsum(rng.normal(0.0, 1.0, (15, 2)), axis=0)
+    path[5] = path[4]                                   # a zero-length segment
+    cum = arc_lengths(path)
+    exact_s = 0
+    for x, y in rng.normal(0.0, 3.0, (40, 2)):
+        a = project_onto_polyline(path, cum, x, y, 0, len(path))
+        b = project_onto_polyline(path, cum, x, y, 0, len(path), True)
+        assert a[0] == b[0]
+        assert b[1] == pytest.approx(a[1], abs=1e-12) and b[2] == pytest.approx(a[2], abs=1e-12)
+        # bit for bit the env's order (the one its rewards and observations were always computed in)
+        assert (b[0], b[1], b[2]) == _projection_by_length(path, cum, float(x), float(y))
+        exact_s += a[1] == b[1]
+    assert exact_s < 40                                 # the two orders are not the same arithmetic
 
 
 def test_projection_window_and_zero_length_segments():

@@ -68,12 +68,12 @@ def drop_repeats(path: np.ndarray) -> np.ndarray:
 def project(path: np.ndarray, cum: np.ndarray, x: float, y: float, s_prev: float,
             window: float) -> tuple[float, float, float]:
     """Project ``(x, y)`` onto the polyline among the segments overlapping ``[s_prev − window,
-    s_prev + window]`` (:func:`planners.geometry.project_onto_polyline`). Returns ``(s, signed
-    lateral error, tangent heading)``; the lateral error is positive to the left of the path (``+y``
-    side of a path along ``+x``)."""
+    s_prev + window]`` (:func:`planners.geometry.project_onto_polyline`, in the env's floating-point
+    order ``by_length``). Returns ``(s, signed lateral error, tangent heading)``; the lateral error is
+    positive to the left of the path (``+y`` side of a path along ``+x``)."""
     if path.shape[0] == 1:
         return 0.0, 0.0, 0.0
     first = max(0, np.searchsorted(cum, s_prev - window) - 1)
     stop = np.searchsorted(cum, s_prev + window, side="right")
-    _, s, lateral, heading, _, _ = project_onto_polyline(path, cum, x, y, first, stop)
+    _, s, lateral, heading, _, _ = project_onto_polyline(path, cum, x, y, first, stop, by_length=True)
     return s, lateral, heading
