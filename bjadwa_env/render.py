@@ -26,7 +26,10 @@ COLOURS = {
 
 
 class Renderer:
-    """Draws a :class:`bjadwa_env.envs.base.BjadwaEnv` frame."""
+    """Draws a :class:`bjadwa_env.envs.base.BjadwaEnv` frame from its public read-only interface:
+    ``env.view`` (:class:`~bjadwa_env.core.view.EnvView`: ego state, goal, reference path, lidar,
+    movers, grid), ``env.trail``, ``env.debug_rollouts``, ``env.elapsed_time``, ``env.config``
+    and ``env.vehicle``."""
 
     def __init__(self, mode: str, fps: int):
         os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
@@ -42,7 +45,7 @@ class Renderer:
 
     def _setup(self, env: Any) -> None:
         pg = self.pg
-        grid = env.grid
+        grid = env.view.grid
         w, h = grid.extent
         self.scale = TARGET_PIXELS / max(w, h)
         self.size = (max(1, int(round(w * self.scale))), max(1, int(round(h * self.scale))))
@@ -61,30 +64,34 @@ class Renderer:
 
     def draw(self, env: Any) -> np.ndarray | None:
         pg = self.pg
-        if self._grid is not env.grid:
+        view = env.view
+        if self._grid is not view.grid:
             self._setup(env)
         canvas = self._background.copy()
-        path = env._path
+        path = view.reference_path
         if len(path) >= 2:
             pg.draw.lines(canvas, COLOURS["path"], False, self._px(path), 2)
-        if len(env._trail) >= 2:
-            pg.draw.lines(canvas, COLOURS["trail"], False, self._px(env._trail), 2)
-        gx, gy = env.goal_array
+        trail = env.trail
+        if len(trail) >= 2:
+            pg.draw.lines(canvas, COLOURS["trail"], False, self._px(trail), 2)
+        gx, gy = view.goal
         pg.draw.circle(canvas, COLOURS["goal"], self._px([gx, gy])[0],
                        max(3, int(env.config.goal_tolerance * self.scale)), 2)
-        st = env._state
-        n = len(env._lidar)
+        st = view.ego_state
+        lidar = view.lidar
+        n = len(lidar)
         if n:
             ang = st[2] + 2.0 * np.pi * np.arange(n) / n
-            ends = np.stack([st[0] + env._lidar * np.cos(ang), st[1] + env._lidar * np.sin(ang)], axis=1)
+            ends = np.stack([st[0] + lidar * np.cos(ang), st[1] + lidar * np.sin(ang)], axis=1)
             origin = self._px(st[:2])[0]
             for p in self._px(ends):
                 pg.draw.line(canvas, COLOURS["lidar"], origin, p, 1)
-        if env._debug_rollouts is not None:
-            for traj in env._debug_rollouts:
+        rollouts = env.debug_rollouts
+        if rollouts is not None:
+            for traj in rollouts:
                 if len(traj) >= 2:
                     pg.draw.lines(canvas, COLOURS["rollout"], False, self._px(traj), 1)
-        t = env.traffic
+        t = view.traffic
         corners = np.empty((4, 2))
         for i in np.flatnonzero(t.active):
             if t.kind[i] == DISC:
@@ -99,7 +106,7 @@ class Renderer:
                          st[1] + 0.5 * env.vehicle.length * np.sin(st[2])])[0]
         pg.draw.line(canvas, (255, 255, 255), self._px(st[:2])[0], nose, 2)
         if self.mode == "human":
-            pg.display.set_caption(f"{type(env).__name__}  t = {env._t * env.dt:5.1f} s  "
+            pg.display.set_caption(f"{type(env).__name__}  t = {env.elapsed_time:5.1f} s  "
                                    f"v = {st[3]:4.2f} m/s  steer = {st[4]:+5.2f} rad")
             self.window.blit(canvas, (0, 0))
             pg.event.pump()

@@ -75,7 +75,7 @@ def plot_paths(grid: GridMap, paths: dict[str, np.ndarray], start: tuple[int, in
 
 
 def plot_comparison(comparison: Any, ncols: int = 4, figsize_per: float = 3.6) -> Any:
-    """One panel per successful planner row of a :class:`planners.tables.Comparison` (Figs. 8, 9,
+    """One panel per successful planner row of a :class:`planners.tables.PlannerComparison` (Figs. 8, 9,
     11), titled with length and turns, then Table 2's stages in a last panel (Fig. 10)."""
     import matplotlib.pyplot as plt
 

@@ -1,7 +1,7 @@
 """The paper's tables as one call (Tables 1-5 of Xin et al., Sensors 2025).
 
 :func:`compare_planners` runs every global planner on one map and start/goal and returns a
-:class:`Comparison`: rows with path length (m), planning time, turns and nodes expanded — the
+:class:`PlannerComparison`: rows with path length (m), planning time, turns and nodes expanded — the
 columns of the paper's Tables 1, 3 and 5 — plus Table 2 (the post-processing stages of BJA*,
 from :func:`planners.smoothing.smooth_path`). Times exclude numba compilation (one warm-up run)
 and are the median of several repeats. A method that is not available in this build (its module
@@ -113,7 +113,7 @@ def _num(x: float) -> float | None:
 
 
 @dataclass
-class Comparison:
+class PlannerComparison:
     """Rows of every planner on one map, plus Table 2 (``postprocessing``) when computed."""
 
     map_name: str
@@ -235,7 +235,7 @@ def compare_planners(
     clearance: float = 0.0,
     max_curvature: float | None = None,
     **smooth_options: Any,
-) -> Comparison:
+) -> PlannerComparison:
     """Run each planner of ``methods`` (default :data:`PAPER_METHODS`) and post-process the row
     labelled ``postprocess`` (Table 2; falls back to the octile A* row when that planner is
     unavailable or failed; ``None`` skips it).
@@ -260,7 +260,8 @@ def compare_planners(
             runs = [smooth_path(grid, res, clearance, max_curvature, **smooth_options)
                     for _ in range(repeats + int(warmup))][int(warmup):]
             post = sorted(runs, key=lambda r: r.time_s)[len(runs) // 2]  # the median run
-    return Comparison(grid.name, grid.shape, float(grid.resolution), start, goal, rows, post, repeats, grid)
+    return PlannerComparison(grid.name, grid.shape, float(grid.resolution), start, goal, rows, post, repeats,
+                             grid)
 
 
 def length_statistics(

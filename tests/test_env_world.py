@@ -309,6 +309,26 @@ def test_render_rgb_array_and_debug_rollouts(obs_type):
         u.set_debug_rollouts(np.zeros((3,)))
 
 
+def test_render_interface_trail_rollouts_and_time():
+    env = gym.make("bjadwa/Oncoming-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    u = env.unwrapped
+    start = u.ego_state[:2]
+    assert u.trail.shape == (1, 2) and np.array_equal(u.trail[0], start)
+    assert u.debug_rollouts is None and u.elapsed_time == 0.0
+    for _ in range(3):
+        env.step(u.command_to_action(1.0, 0.0))
+    assert u.trail.shape == (4, 2) and np.array_equal(u.trail[-1], u.ego_state[:2])
+    assert u.elapsed_time == pytest.approx(3 * u.dt)
+    u.set_debug_rollouts(np.zeros((2, 5, 3)))
+    r = u.debug_rollouts
+    assert r.shape == (2, 5, 2) and not r.flags.writeable
+    env.close()
+    plain = gym.make("bjadwa/Oncoming-v0").unwrapped
+    plain.reset(seed=0)
+    assert plain.trail.shape == (0, 2)                  # recorded only when rendering
+
+
 def test_render_human_headless():
     env = gym.make("bjadwa/Oncoming-v0", render_mode="human")
     env.reset(seed=0)

@@ -136,6 +136,22 @@ class BjadwaEnv(gym.Env):
                        arc_length=self._s, lateral_error=self._lat, path_heading=self._tan,
                        lidar=read_only(self._lidar), traffic=self.traffic, grid=self._layout.grid)
 
+    @property
+    def trail(self) -> np.ndarray:
+        """The ego's driven positions since ``reset`` as a fresh ``(N, 2)`` array (m), one per step;
+        recorded only when the env renders (``render_mode`` set), otherwise empty."""
+        return np.array(self._trail, dtype=np.float64).reshape(-1, 2)
+
+    @property
+    def debug_rollouts(self) -> np.ndarray | None:
+        """The candidate trajectories ``(n, T, 2)`` of :meth:`set_debug_rollouts`, read-only, or ``None``."""
+        return None if self._debug_rollouts is None else read_only(self._debug_rollouts)
+
+    @property
+    def elapsed_time(self) -> float:
+        """Simulated time since ``reset`` (s): steps taken × ``dt``."""
+        return self._t * self.dt
+
     def action_to_command(self, action: np.ndarray) -> tuple[float, float]:
         """``(v_cmd, δ_cmd)`` for an action (see ``bjadwa_env.action``)."""
         return self.action_type.to_command(action)
