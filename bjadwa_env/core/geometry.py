@@ -60,6 +60,18 @@ def merge_blocked_cells(blocked: np.ndarray) -> np.ndarray:
     return out[:n].copy()
 
 
+@njit(cache=True, inline="always")
+def _dda_axis(res: float, o: float, c: int, d: float) -> tuple:
+    """One axis of the Amanatides & Woo traversal set-up, for a ray from coordinate ``o`` (in cell
+    ``c``) with direction component ``d``: ``(step, t_delta, t_max)`` — the cell step (±1), the ray
+    length per cell crossed, and the length to the first cell boundary (``inf`` when ``d == 0``)."""
+    step = 1 if d > 0 else -1
+    if d != 0.0:
+        n = (c + 1) * res if d > 0 else c * res
+        return step, res / abs(d), (n - o) / d
+    return step, INF, INF
+
+
 @njit(cache=True)
 def ray_grid(blocked: np.ndarray, res: float, ox: float, oy: float, dx: float, dy: float,
              max_range: float) -> float:
@@ -74,22 +86,8 @@ def ray_grid(blocked: np.ndarray, res: float, ox: float, oy: float, dx: float, d
     cy = int(np.floor(gy))
     if cx < 0 or cy < 0 or cx >= w or cy >= h or blocked[cy, cx]:
         return 0.0
-    step_x = 1 if dx > 0 else -1
-    step_y = 1 if dy > 0 else -1
-    if dx != 0.0:
-        t_dx = res / abs(dx)
-        nx = (cx + 1) * res if dx > 0 else cx * res
-        t_x = (nx - ox) / dx
-    else:
-        t_dx = INF
-        t_x = INF
-    if dy != 0.0:
-        t_dy = res / abs(dy)
-        ny = (cy + 1) * res if dy > 0 else cy * res
-        t_y = (ny - oy) / dy
-    else:
-        t_dy = INF
-        t_y = INF
+    step_x, t_dx, t_x = _dda_axis(res, ox, cx, dx)
+    step_y, t_dy, t_y = _dda_axis(res, oy, cy, dy)
     while True:
         if t_x < t_y:
             t = t_x

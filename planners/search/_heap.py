@@ -1,11 +1,11 @@
 """4-ary min-heaps on one float key in preallocated arrays, for the compiled searches.
 
 Half the depth of a binary heap and one comparison per level; tie-breaking is folded into the key
-(``F - eps·G``, see ``astar.TIE_EPS``). Both operations sift a "hole" instead of swapping (one
+(``F - eps·G``, see ``open_list.TIE_EPS``). Both operations sift a "hole" instead of swapping (one
 write per level instead of three). One implementation serves two uses:
 
 * **plain** (``heap4_push`` / ``heap4_pop``): the open list of A*, BA* and Theta*, with lazy
-  deletion (stale entries are skipped by the caller, so no decrease-key). A node is pushed at most
+  deletion (``open_list.close_best`` skips stale entries, so no decrease-key). A node is pushed at most
   once per closed neighbour, so size the arrays ``moves × cells + 1``.
 * **indexed** (``sift_up`` / ``pop`` with a ``pos`` array): BJA*'s open lists with decrease-key,
   ``pos[base + node]`` = the node's slot while it is open (each open node is held once, so

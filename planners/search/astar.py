@@ -10,8 +10,8 @@ suite uses it as the optimality oracle.
 Speed (see ``benchmarks/planning.py``): the kernel runs on the padded flat grid of a
 :class:`~planners.search.workspace.Workspace` (no bounds checks; precomputed move offsets), its
 ``g``/``parent`` buffers are reused across queries and reset lazily by a generation stamp, the
-open list is the 4-ary heap of ``_heap.py`` on one key with ties broken toward larger ``G``
-(:data:`TIE_EPS`), and closed nodes are never reopened (optimal for a consistent heuristic). The
+open and closed lists are those of ``open_list.py`` (a 4-ary heap on one key with ties broken
+toward larger ``G``), and closed nodes are never reopened (optimal for a consistent heuristic). The
 benchmark times it against the compiled C++ A* of ``pyastar2d``.
 """
 
@@ -25,8 +25,8 @@ from numba import njit
 from planners.checks import number
 from planners.grid import GridMap
 from planners.result import PlanResult
-from planners.search._heap import heap4_pop, heap4_push
 from planners.search.neighbourhoods import MOVES_8, MOVES_24, SQRT2
+from planners.search.open_list import close_best, open_root, push_open, relax
 from planners.search.reachability import reachable, unreachable_reason
 from planners.search.workspace import PAD, SearchSide, Workspace, workspace
 
@@ -59,13 +59,6 @@ def move_is_free(free: np.ndarray, u: int, ptr: np.ndarray, check: np.ndarray, k
     return True
 
 
-#: tie-breaking toward larger G folded into the key: ``key = F - TIE_EPS·G``. Popping by this key
-#: instead of ``F`` can cost at most a relative ``TIE_EPS`` of optimality: the returned cost is
-#: at most ``C* / (1 - TIE_EPS)`` (a popped node ``u`` has ``F(u) - eps·G(u) <= F(n) - eps·G(n)``
-#: for the open node ``n`` on an optimal path, so ``F(u) <= C* + eps·G(u)``).
-TIE_EPS = 2.0**-30
-
-
 @njit(cache=True)
 def astar_kernel(free, wp, off, mdx, mdy, cost, ptr, check, s, t, hkind, weight,
                  g, parent, stamp, gen, keys, nodes):
@@ -73,32 +66,20 @@ def astar_kernel(free, wp, off, mdx, mdy, cost, ptr, check, s, t, hkind, weight,
     (Eq. 1) with ties toward larger ``G``.
 
     Buffers ``g``/``parent``/``stamp`` follow the workspace's generation convention (``stamp ==
-    gen`` open, ``gen + 1`` closed); the heap needs room for ``len(off) × cells + 1`` entries
-    (``SearchSide.heap``). Returns ``(found, expanded, generated)``.
+    gen`` open, ``gen + 1`` closed; see ``open_list``); the heap needs room for ``len(off) ×
+    cells + 1`` entries (``SearchSide.heap``). Returns ``(found, expanded, generated)``.
     """
     closed = gen + 1
-    tx = t % wp
-    ty = t // wp
+    tx, ty = t % wp, t // wp
     m = off.shape[0]
-    g[s] = 0.0
-    parent[s] = -1
-    stamp[s] = gen
-    size = heap4_push(keys, nodes, 0, weight * heuristic(hkind, s % wp, s // wp, tx, ty), s)
-    expanded = 0
-    generated = 1
-    found = False
-    while size > 0:
-        u, size = heap4_pop(keys, nodes, size)
-        if stamp[u] == closed:
-            continue                                            # stale entry (lazy deletion)
-        stamp[u] = closed
-        expanded += 1
-        if u == t:
-            found = True
-            break
-        ux = u % wp
-        uy = u // wp
-        gu = g[u]
+    size, generated = open_root(g, parent, stamp, gen, keys, nodes, s,
+                                weight * heuristic(hkind, s % wp, s // wp, tx, ty), 0)
+    u, expanded = -1, 0
+    while size > 0 and u != t:
+        u, size, expanded = close_best(keys, nodes, size, stamp, closed, expanded)
+        if u < 0 or u == t:
+            continue                                            # a stale entry, or the goal
+        ux, uy, gu = u % wp, u // wp, g[u]
         for k in range(m):
             if not move_is_free(free, u, ptr, check, k):
                 continue
@@ -107,14 +88,10 @@ def astar_kernel(free, wp, off, mdx, mdy, cost, ptr, check, s, t, hkind, weight,
             if sv == closed:
                 continue
             ng = gu + cost[k]
-            if sv != gen or ng < g[v]:
-                g[v] = ng
-                parent[v] = u
-                stamp[v] = gen
+            if relax(g, parent, stamp, gen, v, sv, ng, u):
                 hv = heuristic(hkind, ux + mdx[k], uy + mdy[k], tx, ty)
-                size = heap4_push(keys, nodes, size, ng + weight * hv - TIE_EPS * ng, v)
-                generated += 1
-    return found, expanded, generated
+                size, generated = push_open(keys, nodes, size, ng + weight * hv, ng, v, generated)
+    return u == t, expanded, generated
 
 
 @njit(cache=True)
@@ -122,34 +99,19 @@ def astar8_kernel(free, wp, s, t, hkind, weight, g, parent, stamp, gen, keys, no
     """:func:`astar_kernel` specialised to the 8-neighbourhood without corner cutting (a diagonal
     step needs both orthogonal neighbours free: the validity rule for unit moves)."""
     closed = gen + 1
-    tx = t % wp
-    ty = t // wp
+    tx, ty = t % wp, t // wp
+    size, generated = open_root(g, parent, stamp, gen, keys, nodes, s,
+                                weight * heuristic(hkind, s % wp, s // wp, tx, ty), 0)
     off = np.array([1, -1, wp, -wp, wp + 1, wp - 1, -wp + 1, -wp - 1])
     mdx = np.array([1, -1, 0, 0, 1, -1, 1, -1])
     mdy = np.array([0, 0, 1, -1, 1, 1, -1, -1])
-    g[s] = 0.0
-    parent[s] = -1
-    stamp[s] = gen
-    size = heap4_push(keys, nodes, 0, weight * heuristic(hkind, s % wp, s // wp, tx, ty), s)
-    expanded = 0
-    generated = 1
-    found = False
-    while size > 0:
-        u, size = heap4_pop(keys, nodes, size)
-        if stamp[u] == closed:
-            continue                                            # stale entry (lazy deletion)
-        stamp[u] = closed
-        expanded += 1
-        if u == t:
-            found = True
-            break
-        ux = u % wp
-        uy = u // wp
-        gu = g[u]
-        east = free[u + 1]
-        west = free[u - 1]
-        south = free[u + wp]
-        north = free[u - wp]
+    u, expanded = -1, 0
+    while size > 0 and u != t:
+        u, size, expanded = close_best(keys, nodes, size, stamp, closed, expanded)
+        if u < 0 or u == t:
+            continue                                            # a stale entry, or the goal
+        east, west, south, north = free[u + 1], free[u - 1], free[u + wp], free[u - wp]
+        ux, uy, gu = u % wp, u // wp, g[u]
         for k in range(8):
             v = u + off[k]
             if free[v] == 0:
@@ -164,16 +126,10 @@ def astar8_kernel(free, wp, s, t, hkind, weight, g, parent, stamp, gen, keys, no
                 continue
             ng = gu + (1.0 if k < 4 else SQRT2)
             sv = stamp[v]
-            if sv == closed:
-                continue
-            if sv != gen or ng < g[v]:
-                g[v] = ng
-                parent[v] = u
-                stamp[v] = gen
+            if sv != closed and relax(g, parent, stamp, gen, v, sv, ng, u):
                 hv = heuristic(hkind, ux + mdx[k], uy + mdy[k], tx, ty)
-                size = heap4_push(keys, nodes, size, ng + weight * hv - TIE_EPS * ng, v)
-                generated += 1
-    return found, expanded, generated
+                size, generated = push_open(keys, nodes, size, ng + weight * hv, ng, v, generated)
+    return u == t, expanded, generated
 
 
 @njit(cache=True)

@@ -33,16 +33,10 @@ from numba import njit
 
 from planners.grid import GridMap
 from planners.result import PlanResult
-from planners.search._heap import heap4_pop, heap4_push
-from planners.search.astar import (
-    H_OCTILE,
-    H_ZERO,
-    TIE_EPS,
-    heuristic,
-    no_path_reason,
-    trace_path,
-)
+from planners.search._heap import heap4_pop
+from planners.search.astar import H_OCTILE, H_ZERO, heuristic, no_path_reason, trace_path
 from planners.search.neighbourhoods import MOVES_8
+from planners.search.open_list import open_root, push_open, relax
 from planners.search.reachability import reachable, unreachable_reason
 from planners.search.workspace import PAD, workspace
 
@@ -72,17 +66,12 @@ def bidirectional_kernel(free, wp, off, mdx, mdy, cost, s, t, hkind,
     rowoff = mdy * wp
     closed_f = gen_f + 1
     closed_b = gen_b + 1
-    g_f[s] = 0.0
-    par_f[s] = -1
-    st_f[s] = gen_f
-    g_b[t] = 0.0
-    par_b[t] = -1
-    st_b[t] = gen_b
+    size_f, generated = open_root(g_f, par_f, st_f, gen_f, keys_f, nodes_f, s,
+                                  _potential(hkind, sx, sy, sx, sy, tx, ty), 0)
+    size_b, generated = open_root(g_b, par_b, st_b, gen_b, keys_b, nodes_b, t,
+                                  -_potential(hkind, tx, ty, sx, sy, tx, ty), generated)
     if s == t:
-        return 0.0, s, 0, 0, 1
-    size_f = heap4_push(keys_f, nodes_f, 0, _potential(hkind, sx, sy, sx, sy, tx, ty), s)
-    size_b = heap4_push(keys_b, nodes_b, 0, -_potential(hkind, tx, ty, sx, sy, tx, ty), t)
-    generated = 2
+        return 0.0, s, 0, 0, 1                      # one node, both trees' root
     expanded_f = 0
     expanded_b = 0
     mu = np.inf
@@ -125,13 +114,9 @@ def bidirectional_kernel(free, wp, off, mdx, mdy, cost, s, t, hkind,
             if sv == closed_a:
                 continue
             ng = gu + cost[k]
-            if sv != gen_a or ng < g_a[v]:
-                g_a[v] = ng
-                par_a[v] = u
-                st_a[v] = gen_a
+            if relax(g_a, par_a, st_a, gen_a, v, sv, ng, u):
                 pv = sign * _potential(hkind, ux + mdx[k], uy + mdy[k], sx, sy, tx, ty)
-                size_a = heap4_push(keys_a, nodes_a, size_a, ng + pv - TIE_EPS * ng, v)
-                generated += 1
+                size_a, generated = push_open(keys_a, nodes_a, size_a, ng + pv, ng, v, generated)
                 if st_o[v] >= gen_o and ng + g_o[v] < mu:     # labelled by the other side
                     mu = ng + g_o[v]
                     meet = v

@@ -75,6 +75,7 @@ from planners.search.astar import trace_path
 from planners.search.jump_points import JumpPointSelection, jump_link_table, select_jump_points
 from planners.search.meeting_node import MeetingNode, find_meeting_node
 from planners.search.neighbourhoods import MOVES_8, MOVES_24, move_costs
+from planners.search.open_list import TIE_EPS
 from planners.search.reachability import reachable, unreachable_reason
 from planners.search.straighten import straighten
 from planners.search.workspace import PAD, SearchSide, Workspace, workspace
@@ -233,9 +234,8 @@ def _norm(kind: int, dx: float, dy: float) -> float:
 
 
 # ----------------------------------------------------------------------------- the search
-#: ties toward larger G folded into the open-list key, ``F - TIE_EPS·G`` (as in ``astar``): the
-#: exact mode's cost is then optimal to a relative 2^-30.
-TIE_EPS = 2.0**-30
+# ties toward larger G are folded into the open-list key, ``F - TIE_EPS·G`` (``open_list.TIE_EPS``,
+# as in A*): the exact mode's cost is then optimal to a relative 2^-30.
 
 
 @njit(cache=True)

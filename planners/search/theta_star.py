@@ -17,9 +17,9 @@ from numba import njit
 from planners.geometry import segment_is_free
 from planners.grid import GridMap
 from planners.result import PlanResult
-from planners.search._heap import heap4_pop, heap4_push
-from planners.search.astar import TIE_EPS, move_is_free, no_path_reason, trace_path
+from planners.search.astar import move_is_free, no_path_reason, trace_path
 from planners.search.neighbourhoods import MOVES_8
+from planners.search.open_list import close_best, open_root, push_open, relax
 from planners.search.reachability import reachable, unreachable_reason
 from planners.search.workspace import PAD, workspace
 
@@ -29,51 +29,31 @@ def theta_star_kernel(blocked, free, wp, off, cost, ptr, check, s, t, g, parent,
                       keys, nodes):
     """Theta* from flat cell ``s`` to ``t``; returns ``(found, expanded, generated)``."""
     closed = gen + 1
-    tx = t % wp
-    ty = t // wp
+    tx, ty = t % wp, t // wp
     m = off.shape[0]
-    g[s] = 0.0
-    parent[s] = -1
-    stamp[s] = gen
-    size = heap4_push(keys, nodes, 0, 0.0, s)
-    expanded = 0
-    generated = 1
-    found = False
-    while size > 0:
-        u, size = heap4_pop(keys, nodes, size)
-        if stamp[u] == closed:
-            continue
-        stamp[u] = closed
-        expanded += 1
-        if u == t:
-            found = True
-            break
+    size, generated = open_root(g, parent, stamp, gen, keys, nodes, s, 0.0, 0)
+    u, expanded = -1, 0
+    while size > 0 and u != t:
+        u, size, expanded = close_best(keys, nodes, size, stamp, closed, expanded)
+        if u < 0 or u == t:
+            continue                                            # a stale entry, or the goal
         p = parent[u]
-        px = p % wp
-        py = p // wp
-        gu = g[u]
+        px, py, gu = p % wp, p // wp, g[u]
         for k in range(m):
-            if not move_is_free(free, u, ptr, check, k):
-                continue
             v = u + off[k]
-            if stamp[v] == closed:
+            if not move_is_free(free, u, ptr, check, k) or stamp[v] == closed:
                 continue
-            vx = v % wp
-            vy = v // wp
+            vx, vy = v % wp, v // wp
             if p >= 0 and segment_is_free(blocked, px - PAD, py - PAD, vx - PAD, vy - PAD):
                 ng = g[p] + np.sqrt((vx - px) ** 2 + (vy - py) ** 2)     # path 2: parent's view
                 par = p
             else:
                 ng = gu + cost[k]
                 par = u
-            if stamp[v] != gen or ng < g[v]:
-                g[v] = ng
-                parent[v] = par
-                stamp[v] = gen
+            if relax(g, parent, stamp, gen, v, stamp[v], ng, par):
                 hv = np.sqrt((vx - tx) ** 2 + (vy - ty) ** 2)              # Eq. 3
-                size = heap4_push(keys, nodes, size, ng + hv - TIE_EPS * ng, v)
-                generated += 1
-    return found, expanded, generated
+                size, generated = push_open(keys, nodes, size, ng + hv, ng, v, generated)
+    return u == t, expanded, generated
 
 
 def theta_star(grid: GridMap, start: tuple[int, int], goal: tuple[int, int]) -> PlanResult:
