@@ -768,6 +768,16 @@ def _evaluate(state: np.ndarray, commands: np.ndarray, path: np.ndarray, target:
     return _choose(sc, out)                                                              # Eq. 13
 
 
+@njit(cache=True)
+def _evaluate_fields(state: np.ndarray, commands: np.ndarray, path: np.ndarray, target: np.ndarray,
+                     ro: tuple, st: tuple, mv: tuple, ad: tuple, sc: tuple, out: tuple) -> int:
+    """:func:`_evaluate` called from Python, each named tuple passed as the plain tuple of its fields
+    and named again here: numba's dispatcher types a plain tuple in compiled code, but a NamedTuple
+    argument in Python on every call."""
+    return _evaluate(state, commands, path, target, Rollouts(*ro), StaticScene(*st), MoverForecast(*mv),
+                     Admissibility(*ad), Scoring(*sc), Buffers(*out))
+
+
 # ---------------------------------------------------------------------------------------- helpers
 def ego_discs(vehicle: VehicleParams, n: int) -> tuple[np.ndarray, float]:
     """Offsets along the heading (m) and common radius of ``n`` discs covering the car's rectangle."""
@@ -803,6 +813,12 @@ class _DWABase:
         self._adm = np.empty(n, np.bool_)
         self._scores = np.empty(n)
         self._ttc = np.empty(n)
+        # what every control step reads the same: the commanded steps, the rollout instants (those,
+        # then the longest braking tail), the car's half extents, the static look-up distances
+        self._steps = steps
+        self._times = self.config.dt * np.arange(1, steps + self._tail + 1)
+        self._half = (0.5 * self.vehicle.length, 0.5 * self.vehicle.width)
+        self._near, self._far = self._near_far()
 
     @property
     def n_samples(self) -> int:
@@ -866,9 +882,7 @@ class _DWABase:
         if path is None or len(path) < 2:
             path = np.stack([state[:2], target])
         path = np.ascontiguousarray(path, dtype=np.float64).reshape(-1, 2)
-        times = self.config.dt * np.arange(1, self.config.steps + self._tail + 1)
-        half = (0.5 * self.vehicle.length, 0.5 * self.vehicle.width)
-        mv = forecast(movers, state, half, times, float(getattr(self.config, "yield_gap", 0.4)),
+        mv = forecast(movers, state, self._half, self._times, float(getattr(self.config, "yield_gap", 0.4)),
                       self._predicts)
         density = local_density(grid.blocked, grid.resolution, state[0], state[1],
                                 getattr(self.config, "density_radius", 2.0), mv.pos, mv.rad)
@@ -876,16 +890,17 @@ class _DWABase:
         if goal is not None and goal_radius > 0:
             goal3[:2] = np.asarray(goal, dtype=np.float64).reshape(2)
             goal3[2] = goal_radius
-        ro = Rollouts(self.config.steps, self._tail, float(self.config.dt), self._limits, self._offsets,
+        ro = Rollouts(self._steps, self._tail, float(self.config.dt), self._limits, self._offsets,
                       self._disc_radius, goal3)
         field, fres = distance_field(grid)
-        near, far = self._near_far()
-        st = StaticScene(grid.blocked, float(grid.resolution), grid.clearance, field, float(fres), near, far)
+        st = StaticScene(grid.blocked, float(grid.resolution), grid.clearance, field, float(fres), self._near,
+                         self._far)
         ad = self._admissibility(-1.0 if stop_at is None else max(float(stop_at), 0.0))
         sc = self._scoring(density)
         commands = self.window(state)
         out = Buffers(self._traj, self._terms, self._gap, self._adm, self._scores, self._ttc)
-        best = _evaluate(state, commands, path, target, ro, st, mv, ad, sc, out)
+        best = _evaluate_fields(state, commands, path, target, tuple(ro), tuple(st), tuple(mv), tuple(ad),
+                                tuple(sc), tuple(out))
         chosen = best
         if best < 0:
             chosen = self._fallback()

@@ -267,10 +267,13 @@ def points_at(path: np.ndarray, cum: np.ndarray, s: np.ndarray) -> np.ndarray:
 
 
 # ------------------------------------------------------------------------------------ grid look-ups
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def bilinear(values: np.ndarray, res: float, x: float, y: float) -> float:
     """Bilinear interpolation at the world point ``(x, y)`` of ``values (H, W)`` sampled at the
-    centres of cells of size ``res`` (clamped to the outermost centres)."""
+    centres of cells of size ``res`` (clamped to the outermost centres).
+
+    Inlined into its compiled callers (the DWA's static look-up runs it per car disc and rollout
+    step, where a call into another module's kernel costs more than the interpolation)."""
     h, w = values.shape
     fx = min(max(x / res - 0.5, 0.0), w - 1.0)
     fy = min(max(y / res - 0.5, 0.0), h - 1.0)

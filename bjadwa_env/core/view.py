@@ -3,7 +3,7 @@ read-only — the public interface they read instead of the env's private fields
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -18,10 +18,9 @@ def read_only(a: np.ndarray) -> np.ndarray:
     return v
 
 
-@dataclass(frozen=True, slots=True)
-class EnvView:
-    """One step of a bjadwa env as its readers see it (``BjadwaEnv.view``). The arrays are
-    read-only views of the env's own (valid until its next ``step``/``reset``; copy to keep).
+class EnvView(NamedTuple):
+    """One step of a bjadwa env as its readers see it (``BjadwaEnv.view``; immutable). The arrays
+    are read-only views of the env's own (valid until its next ``step``/``reset``; copy to keep).
 
     Attributes:
         ego_state: ``(5,)`` float64 ``(x, y, heading, speed, steering)`` (``planners.vehicle`` layout).

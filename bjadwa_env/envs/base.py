@@ -85,6 +85,7 @@ class BjadwaEnv(gym.Env):
         self._renderer = None
         self._debug_rollouts: np.ndarray | None = None
         self._state = np.zeros(5)
+        self._views: tuple[np.ndarray, ...] | None = None     # see _read_only_arrays
         self._path_cache: dict[tuple, tuple[GridMap, np.ndarray | None]] = {}
 
     @classmethod
@@ -131,10 +132,17 @@ class BjadwaEnv(gym.Env):
         """This step as its readers see it, read-only, without copies (:class:`EnvView`): the ego
         state, goal, reference path with its arc lengths and the ego's projection on it, lidar,
         movers and grid. The observation types read the env through it."""
-        return EnvView(ego_state=read_only(self._state), goal=read_only(self.goal_array),
-                       reference_path=read_only(self._path), path_arc_lengths=read_only(self._cum),
-                       arc_length=self._s, lateral_error=self._lat, path_heading=self._tan,
-                       lidar=read_only(self._lidar), traffic=self.traffic, grid=self._layout.grid)
+        state, goal, path, cum, lidar = self._read_only_arrays()
+        return EnvView(state, goal, path, cum, self._s, self._lat, self._tan, lidar, self.traffic,
+                       self._layout.grid)
+
+    def _read_only_arrays(self) -> tuple[np.ndarray, ...]:
+        """Read-only views of the ego state, goal, reference path, its arc lengths and the lidar,
+        made once per episode (``step`` changes these arrays in place; ``reset`` makes new ones)."""
+        if self._views is None:
+            self._views = tuple(read_only(a) for a in (self._state, self.goal_array, self._path, self._cum,
+                                                       self._lidar))
+        return self._views
 
     @property
     def trail(self) -> np.ndarray:
@@ -199,6 +207,7 @@ class BjadwaEnv(gym.Env):
             px, py = point_at(self._path, self._cum, min(0.5, 0.5 * float(self._cum[-1])))
             heading = float(np.arctan2(py - self._path[0, 1], px - self._path[0, 0]))
         self._state = np.array([self._path[0, 0], self._path[0, 1], heading, 0.0, 0.0])
+        self._views = None
         world = self._world
         if world is None or world.grid is not layout.grid or not world.matches(self.traffic):
             world = World(layout.grid, self.vehicle.length, self.vehicle.width, self.traffic)
@@ -294,6 +303,7 @@ class BjadwaEnv(gym.Env):
         """Copies (``copy.deepcopy``, ``pickle``) leave the renderer out; a copy draws its own."""
         state = self.__dict__.copy()
         state["_renderer"] = None
+        state["_views"] = None      # views of this env's arrays would unpickle as detached copies
         return state
 
     # ------------------------------------------------------------------ internals
