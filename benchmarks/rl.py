@@ -168,8 +168,9 @@ def record(path: Path, section: str, name: str | None, value, results: dict | No
     return results
 
 
-def evaluate_specs(specs: dict, env_id: str, n_episodes: int, config: dict | None, seed: int = EVAL_SEED):
-    """Evaluate policies on the same seeded episodes with :func:`agents.evaluation.compare`.
+def evaluate_specs(specs: dict, env_id: str, n_episodes: int, config: dict | None, seed: int):
+    """Evaluate policies on the same seeded episodes (``seed + i``; the report seeds unless
+    ``--eval-seed`` says otherwise) with :func:`agents.evaluation.compare`.
 
     Returns (name -> aggregate metrics: success rate, at-fault collisions, time to goal, ...; the
     ``Comparison`` itself for its table, CSV and plots).
