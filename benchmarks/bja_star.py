@@ -26,6 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks._common import add_record_argument, output_path, write_json  # noqa: E402
+from benchmarks.planning import REPORT_PER_MAP  # noqa: E402
 from planners import GridMap, load_scenarios, plan  # noqa: E402
 
 MAPS = ["street/Boston_0_256", "dao/arena", "dao/den312d", "room/64room_005", "maze/maze512-32-9",
@@ -151,7 +152,8 @@ def table(results: list[dict]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--count", type=int, default=50, help="longest scenarios per map")
+    ap.add_argument("--count", type=int, default=REPORT_PER_MAP,
+                    help=f"longest scenarios per map (default {REPORT_PER_MAP}, the report set)")
     ap.add_argument("--maps", nargs="*", default=MAPS)
     ap.add_argument("--repeat", type=int, default=3, help="runs per scenario; the fastest is kept")
     ap.add_argument("--out", default=None, help="JSON output (default: bja_star.json in the output folder)")

@@ -62,6 +62,9 @@ VARIANTS: tuple[tuple[str, str, dict[str, Any]], ...] = (*PAPER_METHODS, ("Dijks
 PYASTAR = "pyastar2d (C++, corner-cutting)"
 #: maps on which the speed goal against pyastar2d is judged
 LARGE = 256
+#: the report set on the Moving AI maps: the REPORT_PER_MAP longest scenarios of each map (issue 10
+#: item 2); no option is tuned on them (``benchmarks/bja_star_sweep.py`` tunes on the next ranks)
+REPORT_PER_MAP = 50
 #: random free start/goal pairs per built-in map, and their seed (a report seed: tune on others)
 BUILTIN_PAIRS = 10
 BUILTIN_SEED = 0
@@ -605,7 +608,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true",
                     help="development run: 10 longest scenarios per map, 50 for the optimality check")
-    ap.add_argument("--per-map", type=int, default=None, help="longest scenarios per map (default 50)")
+    ap.add_argument("--per-map", type=int, default=None,
+                    help=f"longest scenarios per map (default {REPORT_PER_MAP})")
     ap.add_argument("--repeat", type=int, default=None, help="runs per query, minimum kept (default 3)")
     ap.add_argument("--optimality-per-map", type=int, default=None, metavar="N",
                     help="check the exact planners on the N longest scenarios per map (default: all)")
@@ -622,7 +626,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.render is not None:
         print(markdown(json.loads(args.render.read_text()), args.large_only))
         return 0
-    per_map = args.per_map or (10 if args.quick else 50)
+    per_map = args.per_map or (10 if args.quick else REPORT_PER_MAP)
     repeat = args.repeat or (1 if args.quick else 3)
     if per_map < 1 or repeat < 1:
         raise ValueError("--per-map and --repeat must be >= 1")

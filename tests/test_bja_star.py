@@ -723,3 +723,42 @@ def test_sweep_grid_holds_valid_options():
     assert {"epsilon": 8.0, "d_cap": 6.0, "beta": 0.1} not in configs and len(configs) == 3
     for opt in sweep["configurations"](sweep["GRID"]):
         bja_star(GridMap.from_array(np.zeros((4, 4), bool)), (0, 0), (3, 3), **opt)   # all valid
+
+
+def test_sweep_tunes_off_the_report_set():
+    """The sweep's tuning scenarios share no start/goal pair with the report set of the planner
+    benchmarks (the REPORT_PER_MAP longest scenarios of each Moving AI map, as planning.py and
+    bja_star.py select them), and its held-out set is exactly that report set."""
+    import runpy
+    from pathlib import Path
+    from types import SimpleNamespace
+
+    bench = Path(__file__).resolve().parents[1] / "benchmarks"
+    sweep = runpy.run_path(str(bench / "bja_star_sweep.py"))
+    planning = runpy.run_path(str(bench / "planning.py"))
+    bja_bench = runpy.run_path(str(bench / "bja_star.py"))
+    report_n = planning["REPORT_PER_MAP"]
+    assert report_n == 50 == sweep["REPORT_PER_MAP"]      # issue 10 item 2: the 50 longest
+
+    def pairs(scenarios):
+        return {frozenset((tuple(s.start), tuple(s.goal))) for s in scenarios}
+
+    tuned = 0
+    for _family, _map_path, scen_path in planning["map_suite"]():
+        scenarios = load_scenarios(scen_path)
+        split = sweep["split_scenarios"](scenarios, 50)
+        report = planning["longest"](scenarios, report_n)
+        assert split["held_out"] == report
+        assert pairs(report) == pairs(bja_bench["longest"](scen_path, report_n))
+        assert not pairs(split["tune"]) & pairs(report), scen_path.name
+        assert len(split["tune"]) == min(50, max(0, len(scenarios) - report_n))
+        assert all(t.optimal_length <= report[-1].optimal_length for t in split["tune"])
+        tuned += bool(split["tune"])
+    assert tuned >= 9                                    # every map but empty-8-8 is tuned on
+
+    # a query of the report set repeated further down the ranking (either way round) is skipped
+    ranked = [SimpleNamespace(start=(i, 0), goal=(0, i), optimal_length=1000.0 - i) for i in range(report_n)]
+    dup = SimpleNamespace(start=(0, 3), goal=(3, 0), optimal_length=10.0)
+    other = SimpleNamespace(start=(1, 1), goal=(2, 2), optimal_length=5.0)
+    split = sweep["split_scenarios"]([*ranked, dup, other], 50)
+    assert split["tune"] == [other] and split["held_out"] == ranked

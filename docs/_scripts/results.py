@@ -317,6 +317,65 @@ def rl(d: dict[str, Any]) -> str:
     return "\n".join(out)
 
 
+def _options(o: Any) -> str:
+    return ", ".join(f"`{k}={v}`" for k, v in o.items()) if isinstance(o, dict) and o else "–"
+
+
+def sweep(d: dict[str, Any], stem: str) -> str:
+    """A BJA* parameter sweep: its choice on the tuning set and the current defaults, on both sets."""
+    sets = d.get("sets", {})
+    best, held = d.get("best", {}), d.get("best_held_out", {})
+    dft, dft_held = d.get("defaults", {}), d.get("defaults_held_out", {})
+    grid = "; ".join(f"`{k}` ∈ {{{fmt(v)}}}" for k, v in d.get("grid", {}).items()) or "–"
+    fixed = f" with {_options(d['fixed'])}" if d.get("fixed") else ""
+    command = "python benchmarks/bja_star_sweep.py " + (
+        "--record" if stem == "bja_star_sweep" else
+        f"--grid '{json.dumps(d.get('grid', {}))}' --output benchmarks/results/{stem}.json")
+    out = [f"A sweep of BJA\\*'s fast mode (`benchmarks/bja_star_sweep.py`) over the grid {grid}"
+           f"{fixed}. Tuning set: {fmt(sets.get('tune'))}, "
+           f"{fmt(d.get('per_map'))} per map. Held-out set: {fmt(sets.get('held_out'))}. Nodes are "
+           "the median nodes expanded ÷ our A\\*'s on the same scenarios, length the median length ÷ "
+           "the Moving AI octile optimum; *feasible*: median length ≤ 1 on every map of the tuning "
+           "set; the choice is the feasible configuration with the smallest worst node ratio over the "
+           f"street, game and room maps. Reproduce: `{command}`.\n",
+           f"- **The sweep's choice** (on the tuning set): {_options(best.get('options'))}",
+           f"- **BJA\\*'s current defaults**: {_options(dft.get('options'))}",
+           f"- **The sweep picks the current defaults**: {fmt(d.get('defaults_chosen'))}\n"]
+    summary = [dict(r, name=name, set=label) for name, label, r in (
+        ("choice", "tuning", best), ("choice", "held out", held),
+        ("defaults", "tuning", dft), ("defaults", "held out", dft_held)) if r]
+    out.append(table(summary, [("", "name", "str"), ("set", "set", "str"), ("feasible", "feasible", ""),
+                               ("worst nodes (street, game, room)", "worst_halving_nodes", ".3f"),
+                               ("worst length", "worst_length", ".4f")]))
+    maps = list(dict.fromkeys([*held.get("maps", {}), *best.get("maps", {})]))
+    rows = []
+    for name in maps:
+        row: dict[str, Any] = {"map": name, "family": get(held, f"maps.{name}.family")}
+        for key, r in (("ct", best), ("ch", held), ("dt", dft), ("dh", dft_held)):
+            row[key] = get(r, f"maps.{name}")
+        rows.append(row)
+    out.append("\nPer map (tuning / held out):\n")
+    out.append(table(rows, [
+        ("map", "map", "str"), ("family", "family", "str"),
+        ("scenarios", lambda r: f"{fmt(get(r, 'ct.scenarios'))} / {fmt(get(r, 'ch.scenarios'))}", "str"),
+        ("choice nodes", lambda r: f"{fmt(get(r, 'ct.nodes_vs_astar'), '.3f')} / "
+                                   f"{fmt(get(r, 'ch.nodes_vs_astar'), '.3f')}", "str"),
+        ("choice length", lambda r: f"{fmt(get(r, 'ct.length'), '.4f')} / {fmt(get(r, 'ch.length'), '.4f')}",
+         "str"),
+        ("defaults nodes", lambda r: f"{fmt(get(r, 'dt.nodes_vs_astar'), '.3f')} / "
+                                     f"{fmt(get(r, 'dh.nodes_vs_astar'), '.3f')}", "str"),
+        ("defaults length", lambda r: f"{fmt(get(r, 'dt.length'), '.4f')} / "
+                                      f"{fmt(get(r, 'dh.length'), '.4f')}", "str")]))
+    configs = sorted(d.get("rows", []),
+                     key=lambda r: (not r.get("feasible"), r.get("worst_halving_nodes", 0)))
+    out.append(f"\n## Every configuration on the tuning set ({len(configs)}, feasible first)\n")
+    out.append(table(configs, [("options", lambda r: _options(r["options"]), "str"),
+                               ("feasible", "feasible", ""),
+                               ("worst nodes", "worst_halving_nodes", ".3f"),
+                               ("worst length", "worst_length", ".4f")]))
+    return "\n".join(out)
+
+
 def _flat_record(v: Any) -> bool:
     return isinstance(v, dict) and bool(v) and all(
         not isinstance(x, (dict, list)) or _short(x) for x in v.values())
@@ -365,14 +424,16 @@ RENDERERS: dict[str, tuple[str, Callable[[Any], str]]] = {
     "env_throughput": ("Env throughput", env_throughput),
     "evaluation": ("Expert vs classic baseline", evaluation),
     "rl": ("Reinforcement learning and imitation", rl),
+    "bja_star_sweep": ("BJA* defaults: the held-out sweep",
+                       lambda d: sweep(d, "bja_star_sweep")),
+    "bja_star_sweep_dense": ("BJA* sweep: a separate dense-interval weight",
+                             lambda d: sweep(d, "bja_star_sweep_dense")),
+    "bja_star_sweep_alternation": ("BJA* sweep: cardinality alternation",
+                                   lambda d: sweep(d, "bja_star_sweep_alternation")),
 }
 
 #: titles of the files that get the generic page
-TITLES: dict[str, str] = {
-    "bja_star_sweep": "BJA* defaults: the held-out sweep",
-    "bja_star_sweep_dense": "BJA* sweep: a separate dense-interval weight",
-    "bja_star_sweep_alternation": "BJA* sweep: cardinality alternation",
-}
+TITLES: dict[str, str] = {}
 
 #: figures shown on a page, if the file exists: stem -> [(caption, path under benchmarks/results)]
 FIGURES: dict[str, list[tuple[str, str]]] = {

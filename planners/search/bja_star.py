@@ -81,8 +81,8 @@ from planners.search.straighten import straighten
 from planners.search.workspace import PAD, SearchSide, Workspace, workspace
 
 # ----------------------------------------------------------------------------- options
-#: Penalty factor β of Eq. 5 (chosen with ``epsilon`` and ``d_cap`` on the tuning half of
-#: ``benchmarks/bja_star_sweep.py``; see ``docs/bja_star.md``).
+#: Penalty factor β of Eq. 5 (checked with ``epsilon`` and ``d_cap`` by ``benchmarks/bja_star_sweep.py``,
+#: which tunes off the report set; see ``docs/bja_star.md``).
 DEFAULT_BETA = 0.02
 #: Safety band ε of Eq. 5 in cells: no penalty while the node is within ε of its interval's segment.
 DEFAULT_EPSILON = 2.0
@@ -91,7 +91,7 @@ DEFAULT_D_CAP = 6.0
 #: Base heuristic H of the fast mode (the admissible one is always used by the exact mode).
 DEFAULT_HEURISTIC = "nbh"
 #: Weight w of the base heuristic in the fast mode (the paper's "adaptive weights" are never defined;
-#: 1 = none; chosen on the tuning half of the Moving AI scenarios, see ``docs/bja_star.md``).
+#: 1 = none; checked by ``benchmarks/bja_star_sweep.py``, see ``docs/bja_star.md``).
 DEFAULT_WEIGHT = 2.0
 #: Weight in the intervals where S→G crosses an obstacle (None: ``weight`` everywhere).
 DEFAULT_DENSE_WEIGHT: float | None = None
