@@ -124,3 +124,27 @@ def test_an_unknown_results_file_gets_a_generic_page(tmp_path: Path) -> None:
     title, text = results.render_file(path)
     assert title == "New benchmark" and "abc123" in text
     assert "| expert | 0.75 |" in text and "| n | 2.5 |" in text
+
+
+def test_sweep_page_states_the_choice_and_the_defaults(tmp_path: Path) -> None:
+    """A sweep page names the choice, the current defaults and whether the sweep picks them, and
+    flags a file recorded before the sweep tuned off the report set."""
+    per_map = {"Boston_0_256": {"family": "street", "scenarios": 50, "nodes_vs_astar": 0.4321,
+                                "length": 0.9876, "max_length": 1.0}}
+
+    def row(weight: float) -> dict:
+        return {"options": {"weight": weight}, "maps": per_map, "feasible": True,
+                "worst_halving_nodes": 0.4321, "worst_length": 0.9876}
+
+    doc = {"grid": {"weight": [1.5]}, "fixed": {}, "per_map": 50, "best": row(1.5),
+           "best_held_out": row(1.5), "defaults": row(2.0), "defaults_held_out": row(2.0),
+           "defaults_chosen": False, "sets": {"tune": "ranks 50-99", "held_out": "ranks 0-49"},
+           "rows": [row(1.5)]}
+    path = tmp_path / "bja_star_sweep.json"
+    path.write_text(json.dumps(doc))
+    text = results.render_file(path)[1]
+    assert "`weight=1.5`" in text and "`weight=2.0`" in text and "0.432 / 0.432" in text
+    assert "picks the current defaults**: **no**" in text and "Recorded before" not in text
+    del doc["sets"]
+    path.write_text(json.dumps(doc))
+    assert "Recorded before the sweep tuned off the report set" in results.render_file(path)[1]

@@ -338,6 +338,11 @@ def sweep(d: dict[str, Any], stem: str) -> str:
            "the Moving AI octile optimum; *feasible*: median length ≤ 1 on every map of the tuning "
            "set; the choice is the feasible configuration with the smallest worst node ratio over the "
            f"street, game and room maps. Reproduce: `{command}`.\n",
+           *([] if sets else [
+               "!!! warning \"Recorded before the sweep tuned off the report set\"\n"
+               "    This file's tuning set was the even ranks of each map's 50 longest scenarios and "
+               "its held-out set the odd ranks: both are halves of the report set, and the current "
+               "defaults were not run (BJA* as it was then). Rerun the command above to replace it.\n"]),
            f"- **The sweep's choice** (on the tuning set): {_options(best.get('options'))}",
            f"- **BJA\\*'s current defaults**: {_options(dft.get('options'))}",
            f"- **The sweep picks the current defaults**: {fmt(d.get('defaults_chosen'))}\n"]
