@@ -144,7 +144,7 @@ def test_sweep_page_states_the_choice_and_the_defaults(tmp_path: Path) -> None:
     path.write_text(json.dumps(doc))
     text = results.render_file(path)[1]
     assert "`weight=1.5`" in text and "`weight=2.0`" in text and "0.432 / 0.432" in text
-    assert "picks the current defaults**: **no**" in text and "Recorded before" not in text
+    assert "over every configuration of its grid**: **no**" in text and "Recorded before" not in text
     del doc["sets"]
     path.write_text(json.dumps(doc))
     assert "Recorded before the sweep tuned off the report set" in results.render_file(path)[1]

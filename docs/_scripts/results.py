@@ -322,7 +322,7 @@ def _options(o: Any) -> str:
 
 
 def sweep(d: dict[str, Any], stem: str) -> str:
-    """A BJA* parameter sweep: its choice on the tuning set and the current defaults, on both sets."""
+    """A BJA* parameter sweep: its grid's best on the tuning set and the current defaults, on both sets."""
     sets = d.get("sets", {})
     best, held = d.get("best", {}), d.get("best_held_out", {})
     dft, dft_held = d.get("defaults", {}), d.get("defaults_held_out", {})
@@ -336,18 +336,20 @@ def sweep(d: dict[str, Any], stem: str) -> str:
            f"{fmt(d.get('per_map'))} per map. Held-out set: {fmt(sets.get('held_out'))}. Nodes are "
            "the median nodes expanded ÷ our A\\*'s on the same scenarios, length the median length ÷ "
            "the Moving AI octile optimum; *feasible*: median length ≤ 1 on every map of the tuning "
-           "set; the choice is the feasible configuration with the smallest worst node ratio over the "
-           f"street, game and room maps. Reproduce: `{command}`.\n",
+           "set; the *grid best* is the feasible configuration with the smallest worst node ratio over "
+           f"the street, game and room maps, and the sweep picks it unless the current defaults, ranked "
+           f"the same way, beat it. Reproduce: `{command}`.\n",
            *([] if sets else [
                "!!! warning \"Recorded before the sweep tuned off the report set\"\n"
                "    This file's tuning set was the even ranks of each map's 50 longest scenarios and "
                "its held-out set the odd ranks: both are halves of the report set, and the current "
                "defaults were not run (BJA* as it was then). Rerun the command above to replace it.\n"]),
-           f"- **The sweep's choice** (on the tuning set): {_options(best.get('options'))}",
+           f"- **The grid best** (on the tuning set): {_options(best.get('options'))}",
            f"- **BJA\\*'s current defaults**: {_options(dft.get('options'))}",
-           f"- **The sweep picks the current defaults**: {fmt(d.get('defaults_chosen'))}\n"]
+           f"- **On the tuning set, the sweep picks the current defaults over every configuration of "
+           f"its grid**: {fmt(d.get('defaults_chosen'))}\n"]
     summary = [dict(r, name=name, set=label) for name, label, r in (
-        ("choice", "tuning", best), ("choice", "held out", held),
+        ("grid best", "tuning", best), ("grid best", "held out", held),
         ("defaults", "tuning", dft), ("defaults", "held out", dft_held)) if r]
     out.append(table(summary, [("", "name", "str"), ("set", "set", "str"), ("feasible", "feasible", ""),
                                ("worst nodes (street, game, room)", "worst_halving_nodes", ".3f"),
@@ -363,10 +365,10 @@ def sweep(d: dict[str, Any], stem: str) -> str:
     out.append(table(rows, [
         ("map", "map", "str"), ("family", "family", "str"),
         ("scenarios", lambda r: f"{fmt(get(r, 'ct.scenarios'))} / {fmt(get(r, 'ch.scenarios'))}", "str"),
-        ("choice nodes", lambda r: f"{fmt(get(r, 'ct.nodes_vs_astar'), '.3f')} / "
-                                   f"{fmt(get(r, 'ch.nodes_vs_astar'), '.3f')}", "str"),
-        ("choice length", lambda r: f"{fmt(get(r, 'ct.length'), '.4f')} / {fmt(get(r, 'ch.length'), '.4f')}",
-         "str"),
+        ("grid best nodes", lambda r: f"{fmt(get(r, 'ct.nodes_vs_astar'), '.3f')} / "
+                                      f"{fmt(get(r, 'ch.nodes_vs_astar'), '.3f')}", "str"),
+        ("grid best length", lambda r: f"{fmt(get(r, 'ct.length'), '.4f')} / "
+                                       f"{fmt(get(r, 'ch.length'), '.4f')}", "str"),
         ("defaults nodes", lambda r: f"{fmt(get(r, 'dt.nodes_vs_astar'), '.3f')} / "
                                      f"{fmt(get(r, 'dh.nodes_vs_astar'), '.3f')}", "str"),
         ("defaults length", lambda r: f"{fmt(get(r, 'dt.length'), '.4f')} / "
