@@ -62,6 +62,10 @@ DEMO_SEED = 0
 PPO_SEED = 20_000
 #: the task config learned policies train on, where it differs from the protocol's (evaluation) one
 TRAIN_TASK = {"GridMap": {"maps": "train"}}
+#: reward weights (config ``reward``) the learned policies of a scenario train with, where they
+#: differ from the env's defaults (``--train-reward`` overrides them); every evaluation reports the
+#: protocol's config, so this shapes training only
+TRAIN_REWARD: dict[str, dict[str, float]] = {}
 #: SAC's budget per scenario (env steps): SAC makes a gradient step per env step, so it runs at a
 #: small fraction of PPO's steps per second; this keeps --stage all within its 4 h (see --stage budget)
 SAC_STEPS = 200_000
@@ -131,10 +135,14 @@ def eval_config(name: str, config: dict | None) -> dict | None:
     return merge(PROTOCOL.scenarios[name][1], obs)
 
 
-def train_config(name: str, config: dict | None) -> dict | None:
-    """The config learned policies of ``name`` train on: :data:`TRAIN_TASK`'s, else the protocol's."""
+def train_config(name: str, config: dict | None, reward: dict | None = None) -> dict | None:
+    """The config learned policies of ``name`` train on: :data:`TRAIN_TASK`'s, else the protocol's,
+    with the observation keys of ``config`` and the training reward weights (:data:`TRAIN_REWARD`'s,
+    updated by ``reward``)."""
     obs = {k: v for k, v in (config or {}).items() if k == "observation"}
-    return merge(TRAIN_TASK.get(name, PROTOCOL.scenarios[name][1]), obs)
+    weights = {**TRAIN_REWARD.get(name, {}), **(reward or {})}
+    task = TRAIN_TASK.get(name, PROTOCOL.scenarios[name][1])
+    return merge(task, obs, {"reward": weights} if weights else None)
 
 
 def record_nested(path: Path, keys: tuple[str, ...], value) -> dict:
@@ -303,15 +311,16 @@ def run_training(args, env_id: str, run: str, algo: str, steps: int, init, vf_wa
 def stage_scratch(args) -> None:
     for env_id in args.scenarios:
         name = short(env_id)
+        config = train_config(name, scenario_config(args, name), args.train_reward)
         run_training(args, env_id, "ppo_scratch", "ppo", args.ppo_steps, init=None, vf_warmup=0,
-                     hyperparams=None, config=train_config(name, scenario_config(args, name)))
+                     hyperparams=None, config=config)
 
 
 def stage_sac(args) -> None:
     for env_id in args.scenarios:
         name = short(env_id)
         run_training(args, env_id, "sac", "sac", args.sac_steps, init=None, vf_warmup=0, hyperparams=None,
-                     config=train_config(name, scenario_config(args, name)))
+                     config=train_config(name, scenario_config(args, name), args.train_reward))
 
 
 def stage_finetune(args) -> None:
@@ -322,7 +331,7 @@ def stage_finetune(args) -> None:
         bc_path = args.work / name / "bc_model.zip"
         if not bc_path.is_file():
             raise SystemExit(f"{bc_path} missing: run --stage bc first")
-        config = train_config(name, scenario_config(args, name))
+        config = train_config(name, scenario_config(args, name), args.train_reward)
         env = make_env(env_id, config)
         dt = float(env.unwrapped.dt) if hasattr(env.unwrapped, "dt") else 0.1
         bc = load_policy(bc_path)   # the bare model (a stacked clone is trained on a stacked env)
@@ -392,7 +401,8 @@ def stage_compare(args) -> None:
         (args.out.with_name(f"{args.out.stem}_compare_{name}.txt")).write_text(comparison.table() + "\n")
         print(comparison.table(), flush=True)
         record(args.out, "compare", name, {"env_id": env_id, "config": config, "protocol": PROTOCOL.name,
-                                           "train_config": train_config(name, scenario_config(args, name)),
+                                           "train_config": train_config(name, scenario_config(args, name),
+                                                                        args.train_reward),
                                            "eval_episodes": args.eval_episodes,
                                            "eval_seed": args.eval_seed, "table": table,
                                            "wall_s": time.perf_counter() - t0})
@@ -628,6 +638,9 @@ def main(argv: list[str] | None = None) -> int:
                              "tune on others, e.g. 10000, which --record refuses)")
     parser.add_argument("--ppo-steps", type=int, default=1_000_000)
     parser.add_argument("--sac-steps", type=int, default=SAC_STEPS)
+    parser.add_argument("--train-reward", type=json.loads, default=None,
+                        help="JSON reward weights for PPO/SAC training, e.g. '{\"collision\": -50}' "
+                             "(over TRAIN_REWARD's; evaluation keeps the protocol's reward)")
     parser.add_argument("--n-envs", type=int, default=2)
     parser.add_argument("--vf-warmup", type=int, default=20_000)
     parser.add_argument("--eval-freq", type=int, default=25_000)
