@@ -95,3 +95,22 @@ def test_quick_runs_refuse_to_write_into_the_record():
         out = subprocess.run([sys.executable, script, "--quick", "--record"], cwd=ROOT, env=env,
                              capture_output=True, text=True, timeout=600)
         assert out.returncode != 0 and "--record cannot be combined with a quick run" in out.stderr
+
+
+def test_training_reward_weights_shape_training_configs_only():
+    from benchmarks import rl
+
+    obs = {"observation": {"type": "dict"}}
+    trained = rl.train_config("GridMap", obs, {"collision": -30.0})
+    assert trained == {"maps": "train", "observation": {"type": "dict"}, "reward": {"collision": -30.0}}
+    assert "reward" not in rl.eval_config("GridMap", obs)          # the report keeps the protocol's reward
+    assert rl.train_config("Mixed", None) == rl.eval_config("Mixed", None)
+    import gymnasium as gym
+
+    import bjadwa_env  # noqa: F401
+
+    weights = {"collision": -30.0, "goal": 30.0}
+    env = gym.make("bjadwa/Mixed-v0", config=rl.train_config("Mixed", None, weights))
+    assert (env.unwrapped.config.reward.collision, env.unwrapped.config.reward.goal) == (-30.0, 30.0)
+    assert env.unwrapped.config.reward.progress == 1.0             # weights not named keep their defaults
+    env.close()
