@@ -35,6 +35,7 @@ to pick a model.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import platform
@@ -88,7 +89,9 @@ SELECT_SEED = 1000
 #: of the expert's labels in its own episodes; ``"options"``: further fields of
 #: :class:`agents.aggregation.DAggerOptions` (e.g. ``clone_candidates``, ``failure_drop``, ``clone_seed``)
 #: or of its :class:`agents.bc.BCOptions` (e.g. ``action_grid``, ``bound_labels``, ``patience``),
-#: which every iterate is cloned with
+#: which every iterate is cloned with; ``"teacher"`` (optional): overrides of the labelling
+#: expert's ``"dwa"`` (:class:`planners.dwa.ImprovedDWAConfig`) and ``"fusion"`` keys over its
+#: scenario preset (:func:`teacher_factory`; the matrix's ``expert`` row is the default expert)
 BC_RECIPES = {
     "Oncoming": {"obs": "flat", "frames": 1, "first": 100, "rounds": [25] * 4, "dart": 0.0, "options": {}},
     # "conflict": the dict observation plus each mover's time to conflict with the ego's heading
@@ -192,7 +195,7 @@ def evaluate_specs(specs: dict, env_id: str, n_episodes: int, config: dict | Non
 def bc_recipe(args, name: str) -> dict:
     """The scenario's :data:`BC_RECIPES` entry with the command line's overrides applied."""
     recipe = dict(BC_RECIPES.get(name, BC_RECIPES["Oncoming"]))
-    for key in ("obs", "frames", "first", "rounds", "dart"):
+    for key in ("obs", "frames", "first", "rounds", "dart", "teacher"):
         if getattr(args, key) is not None:
             recipe[key] = getattr(args, key)
     if args.quick:
@@ -202,6 +205,27 @@ def bc_recipe(args, name: str) -> dict:
     recipe["train_config"] = train_config(name, recipe["config"])
     recipe["eval_config"] = eval_config(name, recipe["config"])
     return recipe
+
+
+def _teacher(overrides: dict, env):
+    from agents.expert import EXPERT_PRESETS, ExpertPolicy
+    from planners.dwa import ImprovedDWAConfig
+
+    preset = EXPERT_PRESETS.get(type(env.unwrapped).__name__, {})
+    dwa = ImprovedDWAConfig(**{**preset.get("dwa", {}), **overrides.get("dwa", {})})
+    return ExpertPolicy(env, dwa_config=dwa, fusion=overrides.get("fusion"))
+
+
+def teacher_factory(overrides: dict | None):
+    """The policy that labels a scenario's demonstrations: the expert (``None``, DAgger's default),
+    or, with a recipe's ``"teacher"`` overrides, the expert with those ``"dwa"`` / ``"fusion"``
+    keys changed over its scenario preset (a factory ``env -> policy``, picklable for Ray)."""
+    if not overrides:
+        return None
+    unknown = set(overrides) - {"dwa", "fusion"}
+    if unknown:
+        raise ValueError(f"teacher overrides take 'dwa' and 'fusion' keys, got {sorted(unknown)}")
+    return functools.partial(_teacher, overrides)
 
 
 def stage_bc(args) -> None:
@@ -221,7 +245,7 @@ def stage_bc(args) -> None:
                                 select_seed=SELECT_SEED, action_noise=recipe["dart"], frames=frames,
                                 bc=BCOptions(epochs=args.bc_epochs, hyperparams=BC_HYPERPARAMS))
         model, demos = dagger(env_id, n_labelled, options.replace(**recipe["options"]), seed=DEMO_SEED,
-                              config=config, verbose=1)
+                              config=config, expert=teacher_factory(recipe.get("teacher")), verbose=1)
         bc_s = time.perf_counter() - t0
         demos.save(work / "demos.npz")
         model.save(work / "bc_model.zip")
@@ -238,7 +262,7 @@ def stage_bc(args) -> None:
         results = record(args.out, "bc", name, {
             "env_id": env_id, "config": recipe["config"], "train_config": config,
             "eval_config": recipe["eval_config"], "frames": frames, "dart_noise": recipe["dart"],
-            "recipe_options": recipe["options"],
+            "recipe_options": recipe["options"], "teacher": recipe.get("teacher"),
             "demo_episodes": demos.n_episodes,
             "demo_steps": demos.n_steps, "dagger_rounds": hist.get("rounds"), "dagger_keep": args.keep,
             "dagger_selected_iterate": hist.get("selected"), "dagger_selection": hist.get("selection"),
@@ -631,6 +655,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--frames", type=int, default=None, help="stacked frames (default: the recipe's)")
     parser.add_argument("--dart", type=float, default=None,
                         help="DART noise on the expert-driven episodes (default: the recipe's)")
+    parser.add_argument("--teacher", type=json.loads, default=None,
+                        help="JSON overrides of the labelling expert (default: the recipe's), "
+                             "e.g. '{\"dwa\": {\"safety_margin\": 0.2}}'")
     parser.add_argument("--bc-epochs", type=int, default=80)
     parser.add_argument("--eval-episodes", type=int, default=PROTOCOL.episodes)
     parser.add_argument("--eval-seed", type=int, default=EVAL_SEED,

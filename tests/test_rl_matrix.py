@@ -114,3 +114,22 @@ def test_training_reward_weights_shape_training_configs_only():
     assert (env.unwrapped.config.reward.collision, env.unwrapped.config.reward.goal) == (-30.0, 30.0)
     assert env.unwrapped.config.reward.progress == 1.0             # weights not named keep their defaults
     env.close()
+
+
+def test_a_recipes_teacher_is_the_expert_with_its_overrides_over_the_scene_preset():
+    import gymnasium as gym
+
+    import bjadwa_env  # noqa: F401
+    from benchmarks import rl
+
+    assert rl.teacher_factory(None) is None                         # DAgger's default: the expert
+    with pytest.raises(ValueError, match="'dwa' and 'fusion'"):
+        rl.teacher_factory({"dwa_config": {}})
+    env = gym.make("bjadwa/Mixed-v0")
+    env.reset(seed=0)
+    make = rl.teacher_factory({"dwa": {"safety_margin": 0.2}, "fusion": {"relax_clearance": 1.0}})
+    planner = make(env).make_planner(env.unwrapped)
+    assert planner.dwa.config.safety_margin == 0.2
+    assert planner.dwa.config.rest_horizon == 0.0                   # Mixed's preset kept where not overridden
+    assert planner.config.relax_clearance == 1.0
+    env.close()
