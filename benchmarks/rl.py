@@ -101,8 +101,10 @@ BC_RECIPES = {
     # seeds on the selection episodes.
     "Crossing": {"obs": "conflict", "frames": 1, "first": 100, "rounds": [25] * 4, "dart": 0.3,
                  "options": {"clone_candidates": 3}},
-    # Mixed and GridMap: Oncoming's recipe (not tuned yet; GridMap clones on the "train" maps)
-    "Mixed": {"obs": "flat", "frames": 1, "first": 100, "rounds": [25] * 4, "dart": 0.0, "options": {}},
+    # Mixed: DART noise on the expert-driven episodes (compared on the development seeds 10000+i:
+    # without it no clone passes Map 4's first bend; docs/rl.md). GridMap: Oncoming's recipe (DART
+    # did not help there), cloned on the "train" maps.
+    "Mixed": {"obs": "flat", "frames": 1, "first": 100, "rounds": [25] * 4, "dart": 0.3, "options": {}},
     "GridMap": {"obs": "flat", "frames": 1, "first": 100, "rounds": [25] * 4, "dart": 0.0, "options": {}},
 }
 #: PPO fine-tuning settings: a smaller step size and clip range than from scratch, a
