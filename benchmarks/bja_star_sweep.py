@@ -57,16 +57,17 @@ from planners import GridMap, load_scenarios  # noqa: E402
 from planners.api import get_planner  # noqa: E402
 from planners.search import bja_star as bja_module  # noqa: E402
 
-#: the default grid: the fast mode's numeric levers (weight, penalty β, band ε, cap d_cap)
+#: the default grid: the fast mode's numeric levers (weight, penalty β, band ε, cap d_cap), around
+#: the current defaults (which also run beside the grid)
 GRID: dict[str, list[Any]] = {
-    "weight": [1.08, 1.1, 1.12],
-    "beta": [0.02, 0.05, 0.1, 0.2],
-    "epsilon": [2.0, 4.0, 6.0],
-    "d_cap": [6.0, 8.0, 10.0],
+    "weight": [1.5, 2.0, 2.5],
+    "beta": [0.02, 0.05, 0.1],
+    "epsilon": [2.0, 4.0],
+    "d_cap": [6.0, 10.0],
 }
-#: the coarser sweeps run before it (docs/planners/search.md), each with ``--grid`` and ``--output``:
-#: ``bja_star_sweep_alternation.json`` {"weight": [1.1, 1.15, 1.2, 1.3], "beta": [0, 0.1, 0.3],
-#: "epsilon": [2, 3], "alternation": ["strict", "cardinality"]} and ``bja_star_sweep_dense.json``
+#: the two other sweeps (docs/planners/search.md), each with ``--grid`` and ``--output``:
+#: ``bja_star_sweep_alternation.json`` {"weight": [1.5, 2.0, 2.5], "beta": [0.02, 0.1],
+#: "alternation": ["strict", "cardinality"]} and ``bja_star_sweep_dense.json``
 #: {"weight": [1.2, 1.3, 1.5, 2], "dense_weight": [1, 1.05, 1.1], "beta": [0, 0.1]}
 
 
