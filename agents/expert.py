@@ -170,17 +170,20 @@ EXPERT_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
 class ExpertPolicy(PlannerPolicy):
     """BJA* + post-processing + the improved DWA (paper §2.3) on ``env.unwrapped``'s privileged
     state; see :mod:`agents.expert`. ``dwa_config`` / ``fusion`` override the defaults and the
-    scenario's entry of :data:`EXPERT_PRESETS`."""
+    scenario's entry of :data:`EXPERT_PRESETS`; ``dwa`` (keys of :class:`ImprovedDWAConfig`) is
+    merged over the preset's, where ``dwa_config`` replaces it whole."""
 
     def __init__(self, env: Any, dwa_config: ImprovedDWAConfig | None = None,
-                 fusion: dict[str, Any] | None = None, show_rollouts: bool = False) -> None:
+                 fusion: dict[str, Any] | None = None, show_rollouts: bool = False,
+                 dwa: dict[str, Any] | None = None) -> None:
         self.dwa_config = dwa_config
+        self.dwa = dict(dwa or {})
         self.fusion = dict(fusion or {})
         super().__init__(env, show_rollouts)
 
     def make_planner(self, u: Any) -> BJADWAPlanner:
         preset = EXPERT_PRESETS.get(type(u).__name__, {})
-        cfg = self.dwa_config or ImprovedDWAConfig(**preset.get("dwa", {}))
+        cfg = self.dwa_config or ImprovedDWAConfig(**{**preset.get("dwa", {}), **self.dwa})
         fusion = {**preset.get("fusion", {}), **self.fusion}
         return BJADWAPlanner(u.grid, u.vehicle, ImprovedDWA(u.vehicle, cfg), _fusion_config(u, **fusion),
                              dt=u.dt)

@@ -209,15 +209,6 @@ def bc_recipe(args, name: str) -> dict:
     return recipe
 
 
-def _teacher(overrides: dict, env):
-    from agents.expert import EXPERT_PRESETS, ExpertPolicy
-    from planners.dwa import ImprovedDWAConfig
-
-    preset = EXPERT_PRESETS.get(type(env.unwrapped).__name__, {})
-    dwa = ImprovedDWAConfig(**{**preset.get("dwa", {}), **overrides.get("dwa", {})})
-    return ExpertPolicy(env, dwa_config=dwa, fusion=overrides.get("fusion"))
-
-
 def teacher_factory(overrides: dict | None):
     """The policy that labels a scenario's demonstrations: the expert (``None``, DAgger's default),
     or, with a recipe's ``"teacher"`` overrides, the expert with those ``"dwa"`` / ``"fusion"``
@@ -227,7 +218,9 @@ def teacher_factory(overrides: dict | None):
     unknown = set(overrides) - {"dwa", "fusion"}
     if unknown:
         raise ValueError(f"teacher overrides take 'dwa' and 'fusion' keys, got {sorted(unknown)}")
-    return functools.partial(_teacher, overrides)
+    from agents.expert import ExpertPolicy
+
+    return functools.partial(ExpertPolicy, **overrides)
 
 
 def stage_bc(args) -> None:
