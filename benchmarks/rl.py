@@ -61,6 +61,10 @@ FINETUNE_ENV = "bjadwa/Oncoming-v0"
 EVAL_SEED = PROTOCOL.seed
 DEMO_SEED = 0
 PPO_SEED = 20_000
+#: "ppo_bc" stops once its learning-curve evaluation matches the expert; the expert's side of that test
+#: is measured on this many development episodes of the training config, seeded like the curve's
+#: evaluation env (``PPO_SEED + 10_000`` on), never on the report seeds
+STOP_EPISODES = 100
 #: the task config learned policies train on, where it differs from the protocol's (evaluation) one
 TRAIN_TASK = {"GridMap": {"maps": "train"}}
 #: reward weights (config ``reward``) the learned policies of a scenario train with, where they
@@ -292,7 +296,7 @@ def reached_expert(success_rate: float, time_to_goal: float, dt: float):
 
 
 def run_training(args, env_id: str, run: str, algo: str, steps: int, init, vf_warmup: int, hyperparams,
-                 config, stop=None) -> None:
+                 config, stop=None, extra: dict | None = None) -> None:
     """Train ``algo`` on ``env_id`` (``config``) into ``--work/<scenario>/<run>`` and record wall time,
     throughput and the learning curve in ``["training"][scenario][run]`` (and, for
     :data:`FINETUNE_ENV`'s PPO runs, in the ``"ppo"`` section as before)."""
@@ -316,7 +320,7 @@ def run_training(args, env_id: str, run: str, algo: str, steps: int, init, vf_wa
         "stopped_early": bool(model.num_timesteps < steps), "n_envs": args.n_envs,
         "vec_env": args.vec_env, "wall_s": wall, "steps_per_s": model.num_timesteps / wall,
         "hyperparams": hyperparams, "vf_warmup_steps": vf_warmup, "config": config,
-        "curve": {k: v.tolist() for k, v in curve.items()},
+        "curve": {k: v.tolist() for k, v in curve.items()}, **(extra or {}),
     }
     results = record_nested(args.out, ("training", name, run), entry)
     if env_id == FINETUNE_ENV and algo == "ppo":
@@ -355,14 +359,27 @@ def stage_finetune(args) -> None:
         dt = float(env.unwrapped.dt) if hasattr(env.unwrapped, "dt") else 0.1
         bc = load_policy(bc_path)   # the bare model (a stacked clone is trained on a stacked env)
         env.close()
-        expert = load_results(args.out).get("bc", {}).get(name, {}).get("expert")
-        stop = None
-        if expert and args.stop_at_expert:
-            stop = reached_expert(expert["success_rate"], expert["time_to_goal"], dt)
+        stop, target = None, None
+        if args.stop_at_expert:
+            target = stop_target(env_id, config, 2 if args.quick else STOP_EPISODES)
+            stop = reached_expert(target["success_rate"], target["time_to_goal"], dt)
         # stopping at the expert gives "ppo_bc"; the whole budget (--no-stop) gives "ppo_bc_full"
         hyperparams = {**FINETUNE_HYPERPARAMS, **({"n_steps": 512} if args.quick else {})}
         run_training(args, env_id, "ppo_bc" if args.stop_at_expert else "ppo_bc_full", "ppo", args.ppo_steps,
-                     init=bc, vf_warmup=args.vf_warmup, hyperparams=hyperparams, config=config, stop=stop)
+                     init=bc, vf_warmup=args.vf_warmup, hyperparams=hyperparams, config=config, stop=stop,
+                     extra={"stop_target": target})
+
+
+def stop_target(env_id: str, config: dict | None, n_episodes: int) -> dict:
+    """The expert's success rate and mean time to goal on the development episodes that ``ppo_bc``'s
+    stopping test compares against (:data:`STOP_EPISODES`; seeds ``PPO_SEED + 10_000 + i``)."""
+    from agents.evaluation import evaluate
+
+    seed = PPO_SEED + 10_000
+    report = evaluate("expert", env_id, n_episodes=n_episodes, seed=seed, config=config, keep_traces=0)
+    agg = report.aggregates()
+    return {"success_rate": agg["success_rate"], "time_to_goal": agg["time_to_goal"], "episodes": n_episodes,
+            "seed": seed}
 
 
 def stage_throughput(args) -> None:
