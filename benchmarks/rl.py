@@ -515,6 +515,8 @@ def stage_budget(args) -> None:
     Writes ``rl_budget.json`` beside ``--out``."""
     import tempfile
 
+    import stable_baselines3  # noqa: F401  (imported before any timing: the first import takes seconds)
+
     from agents.evaluation import evaluate
     from agents.training import train
 
@@ -529,6 +531,9 @@ def stage_budget(args) -> None:
         name = short(env_id)
         obs = scenario_config(args, name)
         unit: dict = {}
+        for policy in ("expert", "classic"):   # untimed: numba's first-call compilation and the caches
+            evaluate(policy, env_id, n_episodes=1, seed=29_999, config=eval_config(name, obs), keep_traces=0,
+                     progress=False)
         for policy in ("expert", "classic"):
             t0 = time.perf_counter()
             rep = evaluate(policy, env_id, n_episodes=n_eval, seed=30_000, config=eval_config(name, obs),
@@ -546,10 +551,13 @@ def stage_budget(args) -> None:
                 counted = steps[algo] - (1000 if algo == "sac" else 0)
                 unit[f"{algo}_steps_per_s"] = counted / (time.perf_counter() - t0)
             model.save(Path(tmp) / "m.zip")
-            t0 = time.perf_counter()   # an untrained policy: runs to the time limit (an upper bound)
+            # a learned policy's cost per step (an untrained one: its episodes are short) times the
+            # expert's episode length (a trained policy's episodes are about as long)
+            t0 = time.perf_counter()
             rep = evaluate(str(Path(tmp) / "m.zip"), env_id, n_episodes=n_eval, seed=30_000,
                            config=eval_config(name, obs), keep_traces=0)
-            unit["learned_episode_s"] = (time.perf_counter() - t0) / n_eval
+            unit["learned_step_s"] = (time.perf_counter() - t0) / sum(r["steps"] for r in rep.rows)
+            unit["learned_episode_s"] = unit["learned_step_s"] * unit["expert_episode_steps"]
         recipe = BC_RECIPES.get(name, BC_RECIPES["Oncoming"])
         candidates = recipe["options"].get("clone_candidates", 1)
         measured_bc = committed.get("bc", {}).get(name, {}).get("wall_s", {}).get("collect_and_clone")
