@@ -124,6 +124,43 @@ def normalized_score(agg: dict[str, float], expert: dict[str, float]) -> dict[st
     return {"success_score": success, "time_score": time}
 
 
+#: the learned policies of the benchmark matrix (``benchmarks/rl.py``), in table order
+LEARNED_POLICIES = ("bc", "ppo_bc", "ppo_bc_full", "ppo_scratch", "sac")
+#: issue goals of the matrix, as normalized scores: BC reaches this share of the expert's success
+BC_GOAL_SCORE = 90.0
+
+
+def matrix_goals(table: dict[str, dict[str, float]]) -> dict[str, Any]:
+    """The matrix's goals for one scenario's comparison table (policy -> aggregates, with an
+    ``expert`` row): ``bc_success_score`` and ``bc_goal_met`` (BC ≥ :data:`BC_GOAL_SCORE` % of the
+    expert's success); ``at_expert`` — the learned policies with the expert's success or more and a
+    shorter mean time to goal (success score ≥ 100, time score > 100) — and ``learned_goal_met``
+    (at least one such policy)."""
+    expert = table.get("expert")
+    if expert is None:
+        raise ValueError(f"the table has no 'expert' row (rows: {sorted(table)})")
+    scores = {p: normalized_score(table[p], expert) for p in LEARNED_POLICIES if p in table}
+    bc = scores.get("bc", {}).get("success_score", math.nan)
+    at_expert = [p for p, s in scores.items() if s["success_score"] >= 100.0 and s["time_score"] > 100.0]
+    return {"bc_success_score": bc, "bc_goal_met": bool(bc >= BC_GOAL_SCORE), "scores": scores,
+            "at_expert": at_expert, "learned_goal_met": bool(at_expert)}
+
+
+def generalization_goal(table: dict[str, dict[str, dict[str, float]]]) -> dict[str, Any]:
+    """The generalization goal on a ``policy -> {"train", "test"} -> aggregates`` table: the best
+    learned policy's test-map success score against the expert's test-map success, and whether it is
+    ≥ :data:`BC_GOAL_SCORE` (0.9× the expert's)."""
+    expert = table.get("expert", {}).get("test")
+    if expert is None:
+        raise ValueError(f"the table has no expert test-map row (rows: {sorted(table)})")
+    scores = {p: normalized_score(table[p]["test"], expert)["success_score"]
+              for p in LEARNED_POLICIES if p in table}
+    valid = {p: s for p, s in scores.items() if s == s}
+    best = max(valid, key=valid.get) if valid else None
+    score = valid[best] if best else math.nan
+    return {"best": best, "test_success_score": score, "goal_met": bool(score >= BC_GOAL_SCORE)}
+
+
 def _mean(values: list[float]) -> float:
     vals = [v for v in values if v == v]
     return sum(vals) / len(vals) if len(vals) == len(values) and vals else math.nan

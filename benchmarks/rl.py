@@ -638,6 +638,18 @@ def stage_report(args) -> None:
                          f"{_num(a['angular_velocity_std'], '.3f')} | {_num(a['jerk_rms'], '.2f')} | "
                          f"{_num(a['min_clearance'], '.2f')} | {_num(a['plan_ms'], '.2f')} |")
         print("\n".join(lines) + "\n")
+    from agents.protocol import generalization_goal, matrix_goals
+
+    for name, cmp in results.get("compare", {}).items():
+        g = matrix_goals(cmp["table"])
+        print(f"{name}: BC success score {_num(g['bc_success_score'])} (goal ≥ 90: "
+              f"{'met' if g['bc_goal_met'] else 'not met'}); at the expert's success and faster: "
+              f"{', '.join(g['at_expert']) or 'none'}")
+    for name, gen in results.get("generalization", {}).items():
+        g = generalization_goal(gen["table"])
+        print(f"{name} test maps: best learned {g['best']}, success score {_num(g['test_success_score'])} "
+              f"(goal ≥ 90: {'met' if g['goal_met'] else 'not met'})")
+    print()
     for gen in results.get("generalization", {}).values():
         lines = [f"**{gen['env_id']} generalization** ({gen['eval_episodes']} episodes per split, seeds "
                  f"{gen['eval_seed']}+i)", "", "| policy | success (train maps) | success (test maps) | "

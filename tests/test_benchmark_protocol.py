@@ -15,7 +15,9 @@ from agents.cli import main as cli_main
 from agents.protocol import (
     PROTOCOLS,
     Protocol,
+    generalization_goal,
     get_protocol,
+    matrix_goals,
     normalized_score,
     reference_rows,
     scenario_config,
@@ -57,6 +59,35 @@ def _reference(tmp_path, seed, episodes, config=None):
         "env_id": "bjadwa/Oncoming-v0", "config": config, "eval_seed": seed, "eval_episodes": episodes,
         "table": {"expert": row, "classic": {**row, "time_to_goal": None}}}}}))
     return path
+
+
+def test_matrix_goals_need_bc_at_0_9_and_a_learned_policy_at_the_expert_and_faster():
+    expert = {"success_rate": 0.9, "time_to_goal": 30.0}
+    table = {"expert": expert, "classic": {"success_rate": 1.0, "time_to_goal": 10.0},
+             "bc": {"success_rate": 0.81, "time_to_goal": 29.0},            # 90 % of the expert's success
+             "ppo_bc": {"success_rate": 0.9, "time_to_goal": 30.0},         # as fast: not faster
+             "ppo_scratch": {"success_rate": 0.95, "time_to_goal": 25.0},   # the one at the expert, faster
+             "sac": {"success_rate": 0.8, "time_to_goal": 20.0}}            # faster but less successful
+    g = matrix_goals(table)
+    assert g["bc_success_score"] == pytest.approx(90.0) and g["bc_goal_met"]
+    assert g["at_expert"] == ["ppo_scratch"] and g["learned_goal_met"]      # classic is no learned policy
+    table["bc"] = {"success_rate": 0.8, "time_to_goal": 29.0}
+    table["ppo_scratch"] = {"success_rate": 0.85, "time_to_goal": 25.0}
+    g = matrix_goals(table)
+    assert not g["bc_goal_met"] and g["at_expert"] == [] and not g["learned_goal_met"]
+    with pytest.raises(ValueError, match="no 'expert' row"):
+        matrix_goals({"bc": expert})
+
+
+def test_generalization_goal_takes_the_best_learned_policy_on_the_test_maps():
+    def row(train, test):
+        return {"train": {"success_rate": train, "time_to_goal": 30.0},
+                "test": {"success_rate": test, "time_to_goal": 30.0}}
+    table = {"expert": row(1.0, 0.8), "classic": row(1.0, 1.0), "bc": row(0.9, 0.6), "ppo_bc": row(1.0, 0.74)}
+    g = generalization_goal(table)
+    assert g["best"] == "ppo_bc" and g["test_success_score"] == pytest.approx(92.5) and g["goal_met"]
+    table["ppo_bc"] = row(1.0, 0.7)     # 87.5 % of the expert's test-map success
+    assert not generalization_goal(table)["goal_met"]
 
 
 def test_reference_rows_only_under_the_same_protocol(tmp_path):

@@ -232,6 +232,37 @@ def evaluation(d: dict[str, Any]) -> str:
     return "\n".join(out)
 
 
+def _goals(d: dict[str, Any]) -> list[str]:
+    """The matrix's goals per scenario (:func:`agents.protocol.matrix_goals`), from the comparison
+    tables, and the generalization goal."""
+    from agents.protocol import generalization_goal, matrix_goals
+
+    rows = []
+    for k, v in d.get("compare", {}).items():
+        if "expert" not in v.get("table", {}):
+            continue
+        g = matrix_goals(v["table"])
+        rows.append({"scenario": k, "bc": g["bc_success_score"], "bc_met": g["bc_goal_met"],
+                     "at_expert": ", ".join(g["at_expert"]) or "none", "learned_met": g["learned_goal_met"]})
+    for k, v in d.get("generalization", {}).items():
+        if "expert" in v.get("table", {}):
+            g = generalization_goal(v["table"])
+            rows.append({"scenario": f"{k}, test maps", "bc": g["test_success_score"],
+                         "bc_met": g["goal_met"], "at_expert": f"best learned: {g['best']}",
+                         "learned_met": None})
+    if not rows:
+        return []
+    return ["## Goals\n",
+            "Success scores are 100 × success ÷ the expert's (time scores: 100 × the expert's time to goal "
+            "÷ the policy's). Goals: BC ≥ 90; a learned policy with success score ≥ 100 and time score "
+            "> 100; on GridMap's held-out test maps, a learned policy ≥ 90 (the score column is then "
+            "the best learned policy's).\n",
+            table(rows, [("scenario", "scenario", "str"), ("BC success score", "bc", ".1f"),
+                         ("BC goal met", "bc_met", ""),
+                         ("learned at the expert's success, faster", "at_expert", "str"),
+                         ("learned goal met", "learned_met", "")])]
+
+
 def rl(d: dict[str, Any]) -> str:
     out = ["Behaviour cloning (DAgger) per scenario, PPO from the clone and from scratch, and one "
            "comparison of every policy on the same report episodes. Reproduce: "
@@ -285,6 +316,7 @@ def rl(d: dict[str, Any]) -> str:
         out += [f"## Comparison: `{v.get('env_id', k)}`\n",
                 f"{fmt(v.get('eval_episodes'))} episodes, seeds {fmt(v.get('eval_seed'))} + i.\n",
                 table(rows, [("policy", "policy", "str"), *_agg_cols(rows)])]
+    out += _goals(d)
     for k, v in d.get("generalization", {}).items():
         rows = [{"policy": p, **{f"{split}_{m}": row[split].get(m) for split in ("train", "test")
                                  for m in ("success_rate", "at_fault_rate", "time_to_goal")}}
