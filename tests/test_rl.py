@@ -279,6 +279,23 @@ def test_cli_train_from_dagger_behaviour_cloning(tmp_path, capsys):
     assert "behaviour cloning" in capsys.readouterr().out
 
 
+def test_cli_train_sac_from_dagger_clones_a_sac_policy(tmp_path):
+    pytest.importorskip("agents.expert")
+    import json
+
+    from stable_baselines3 import SAC
+
+    from agents.cli import main
+
+    args = ["train", "--algo", "sac", "--env", "bjadwa/Crossing-v0", "--timesteps", "64", "--n-envs", "1",
+            "--init", "bc", "--demos", "2", "--dagger-rounds", "1", "--bc-epochs", "2",
+            "--eval-freq", "0", "--checkpoint-freq", "0", "--no-progress", "--log-dir", str(tmp_path),
+            "--hyperparams", json.dumps({**TINY_SAC, "learning_starts": 32})]
+    assert main(args) == 0
+    assert isinstance(SAC.load(tmp_path / "bc_model.zip"), SAC)      # the clone is SAC's actor, not PPO's
+    assert isinstance(SAC.load(tmp_path / "final_model.zip"), SAC)
+
+
 def test_dagger_keeps_the_budget_and_can_return_the_best_iterate():
     from agents.imitation import dagger
 

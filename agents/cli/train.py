@@ -135,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
 
         options = DAggerOptions(rounds=args.dagger_rounds, keep="best" if args.select_episodes else "last",
                                 select_episodes=args.select_episodes, frames=args.frames or 1,
-                                bc=BCOptions(epochs=args.bc_epochs, hyperparams=hyperparams))
+                                bc=BCOptions(algo=args.algo, epochs=args.bc_epochs, hyperparams=hyperparams))
         init, demos = dagger(args.env, args.demos, options, seed=args.seed + 100_000, config=config,
                              verbose=1, progress=not args.no_progress, workers=args.workers)
         saved = demos.save(args.demos_file or log_dir / "demos.npz")
