@@ -61,9 +61,10 @@ FINETUNE_ENV = "bjadwa/Oncoming-v0"
 EVAL_SEED = PROTOCOL.seed
 DEMO_SEED = 0
 PPO_SEED = 20_000
-#: "ppo_bc" stops once its learning-curve evaluation matches the expert; the expert's side of that test
+#: "ppo_bc" stops once it matches the expert (:func:`reached_expert`); the expert's side of that test
 #: is measured on this many development episodes of the training config, seeded like the curve's
-#: evaluation env (``PPO_SEED + 10_000`` on), never on the report seeds
+#: evaluation env (``PPO_SEED + 10_000`` on), never on the report seeds, and a curve evaluation that
+#: matches it is confirmed on the same episodes
 STOP_EPISODES = 100
 #: the task config learned policies train on, where it differs from the protocol's (evaluation) one
 TRAIN_TASK = {"GridMap": {"maps": "train"}}
@@ -278,21 +279,42 @@ def stage_bc(args) -> None:
         plot_bc_losses(results["bc"], args.out.with_name(args.out.stem + "_bc_loss.png"))
 
 
-def reached_expert(success_rate: float, time_to_goal: float, dt: float):
-    """A ``callback_after_eval`` that stops training once an evaluation matches the expert's
-    success rate with a shorter mean time to goal (over the successful episodes)."""
+def reached_expert(target: dict, dt: float, env_id: str, config: dict | None):
+    """A ``callback_after_eval`` that stops training once the policy matches the expert: its
+    learning-curve evaluation reaches the expert's success rate (``target``, :func:`stop_target`) with
+    a shorter mean time to goal over the successful episodes, and then so does the policy on the
+    expert's own ``target`` episodes (the same seeds; a 20-episode curve evaluation alone passes by
+    chance). Each such confirmation is kept in ``confirmations``."""
     from stable_baselines3.common.callbacks import BaseCallback
 
+    from agents.evaluation import evaluate
+    from agents.policies import FrameStackPolicy
+
+    def matches(success_rate: float, time_to_goal: float) -> bool:
+        return success_rate >= target["success_rate"] and time_to_goal < target["time_to_goal"]
+
     class ReachedExpert(BaseCallback):
+        def _policy(self, env):   # the model, with its own frame history if it was trained on stacked frames
+            frames = int(getattr(self.model, "bjadwa_frames", 1))
+            return self.model if frames == 1 else FrameStackPolicy(self.model, env.observation_space)
+
         def _on_step(self) -> bool:
             ev = self.parent
             successes = np.asarray(ev.evaluations_successes[-1], dtype=bool)
             lengths = np.asarray(ev.evaluations_length[-1], dtype=float)
-            if not successes.any() or successes.mean() < success_rate:
+            if not successes.any() or not matches(successes.mean(), lengths[successes].mean() * dt):
                 return True
-            return not lengths[successes].mean() * dt < time_to_goal
+            agg = evaluate(self._policy, env_id, n_episodes=target["episodes"], seed=target["seed"],
+                           config=config, keep_traces=0, progress=False).aggregates()
+            confirmed = matches(agg["success_rate"], agg["time_to_goal"])
+            self.confirmations.append({"timesteps": int(self.num_timesteps), "confirmed": confirmed,
+                                       "success_rate": agg["success_rate"],
+                                       "time_to_goal": agg["time_to_goal"]})
+            return not confirmed
 
-    return ReachedExpert()
+    callback = ReachedExpert()
+    callback.confirmations = []
+    return callback
 
 
 def run_training(args, env_id: str, run: str, algo: str, steps: int, init, vf_warmup: int, hyperparams,
@@ -362,12 +384,14 @@ def stage_finetune(args) -> None:
         stop, target = None, None
         if args.stop_at_expert:
             target = stop_target(env_id, config, 2 if args.quick else STOP_EPISODES)
-            stop = reached_expert(target["success_rate"], target["time_to_goal"], dt)
+            stop = reached_expert(target, dt, env_id, config)
         # stopping at the expert gives "ppo_bc"; the whole budget (--no-stop) gives "ppo_bc_full"
         hyperparams = {**FINETUNE_HYPERPARAMS, **({"n_steps": 512} if args.quick else {})}
         run_training(args, env_id, "ppo_bc" if args.stop_at_expert else "ppo_bc_full", "ppo", args.ppo_steps,
                      init=bc, vf_warmup=args.vf_warmup, hyperparams=hyperparams, config=config, stop=stop,
                      extra={"stop_target": target})
+        if stop is not None:
+            record_nested(args.out, ("training", name, "ppo_bc", "stop_confirmations"), stop.confirmations)
 
 
 def stop_target(env_id: str, config: dict | None, n_episodes: int) -> dict:

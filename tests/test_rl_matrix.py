@@ -11,6 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 pytest.importorskip("stable_baselines3")
@@ -46,6 +47,8 @@ def test_rl_quick_runs_every_stage_on_every_scenario_into_a_scratch_dir(tmp_path
         for row in entry["table"].values():
             assert row["episodes"] == entry["eval_episodes"] and "cost" in row
         assert set(results["training"][name]) == {"ppo_scratch", "ppo_bc", "sac"}
+        ppo_bc = results["training"][name]["ppo_bc"]   # stopped against the expert on development seeds
+        assert ppo_bc["stop_target"]["seed"] == 30_000 and isinstance(ppo_bc["stop_confirmations"], list)
     assert results["compare"]["GridMap"]["config"]["maps"] == "test"
     assert results["compare"]["GridMap"]["train_config"]["maps"] == "train"
     assert results["bc"]["GridMap"]["train_config"]["maps"] == "train"
@@ -133,3 +136,36 @@ def test_a_recipes_teacher_is_the_expert_with_its_overrides_over_the_scene_prese
     assert planner.dwa.config.rest_horizon == 0.0                   # Mixed's preset kept where not overridden
     assert planner.config.relax_clearance == 1.0
     env.close()
+
+
+def test_ppo_bc_stops_only_when_the_expert_episodes_confirm_a_matching_curve_evaluation():
+    from types import SimpleNamespace
+
+    from agents.expert import ExpertPolicy
+    from benchmarks import rl
+
+    class StandStill:   # reaches no goal: every confirmation fails
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            return np.zeros(2, dtype=np.float32), None
+
+    env_id, config = "bjadwa/Mixed-v0", {"movers": 0}
+    target = rl.stop_target(env_id, config, 2)                 # the expert on seeds 30000, 30001
+    assert target["seed"] == 30_000 and target["success_rate"] == 1.0
+    target["time_to_goal"] += 1.0                              # so the expert itself is faster than it
+    stop = rl.reached_expert(target, 0.1, env_id, config)
+    stop.model = StandStill()
+    curve_s = target["time_to_goal"] - 5.0                     # a curve evaluation faster than the target
+    stop.parent = SimpleNamespace(evaluations_successes=[[True] * 19 + [False]],
+                                  evaluations_length=[[curve_s / 0.1] * 20])
+    assert stop._on_step() and stop.confirmations == []       # 95 % < the expert's 100 %: nothing run
+    stop.parent.evaluations_successes.append([True] * 20)
+    stop.parent.evaluations_length.append([(target["time_to_goal"] + 5.0) / 0.1] * 20)
+    assert stop._on_step() and stop.confirmations == []       # as successful but slower: nothing run
+    stop.parent.evaluations_successes.append([True] * 20)
+    stop.parent.evaluations_length.append([curve_s / 0.1] * 20)
+    assert stop._on_step()                                    # a match, not confirmed: the car stands still
+    assert len(stop.confirmations) == 1 and not stop.confirmations[0]["confirmed"]
+    assert stop.confirmations[0]["success_rate"] == 0.0
+    stop._policy = ExpertPolicy                               # a policy that does match on those episodes
+    assert not stop._on_step()                                # confirmed: training stops
+    assert stop.confirmations[-1]["confirmed"] and stop.confirmations[-1]["success_rate"] == 1.0
