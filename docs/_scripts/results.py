@@ -476,7 +476,9 @@ TITLES: dict[str, str] = {}
 
 #: figures shown on a page, if the file exists: stem -> [(caption, path under benchmarks/results)]
 FIGURES: dict[str, list[tuple[str, str]]] = {
-    "rl": [("PPO learning curves", "rl_learning_curves.png"),
+    "rl": [("Oncoming: learning curves", "rl_learning_curves.png"),
+           *[(f"{s}: learning curves", f"rl_learning_curves_{s}.png")
+             for s in ("Crossing", "Mixed", "GridMap")],
            ("Behaviour-cloning loss per epoch", "rl_bc_loss.png")],
     "evaluation": [(f"Seed 0 on {e}: expert and classic", f"evaluation_plots/compare_bjadwa_{e}-v0_seed0.png")
                    for e in ("Oncoming", "Crossing", "Mixed", "GridMap")],
