@@ -364,6 +364,15 @@ def load_policy(path: str | os.PathLike, env=None, algo: str | None = None, devi
     model = algorithm_class(algo).load(path, device=device)
     if env is None:
         return model
+    return policy_for_env(model, env, str(path))
+
+
+def policy_for_env(model: Any, env: Any, label: str = "the model") -> Any:
+    """``model`` (an SB3 model) ready to drive ``env``: as it is, or wrapped in
+    :class:`agents.policies.FrameStackPolicy` (trained on stacked frames, env without them) and/or
+    :class:`agents.policies.GridCommandPolicy` (categorical clone, continuous env), as
+    :func:`load_policy` returns it. A space that differs otherwise is a ValueError naming ``label``
+    and both spaces."""
     frames = model_frames(model)
     stack = False
     if frames > 1 and model.observation_space != env.observation_space:
@@ -380,7 +389,7 @@ def load_policy(path: str | os.PathLike, env=None, algo: str | None = None, devi
                                ("action", model.action_space, env.action_space)):
         if theirs != ours and not (stack and what == "observation") and not (grid and what == "action"):
             extra = f" ({frames} stacked frames)" if frames > 1 and what == "observation" else ""
-            raise ValueError(f"{path}: the model was trained on {what} space {theirs}{extra}, "
+            raise ValueError(f"{label}: the model was trained on {what} space {theirs}{extra}, "
                              f"but the env has {what} space {ours}")
     policy = model
     if stack:

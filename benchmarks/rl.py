@@ -288,15 +288,18 @@ def reached_expert(target: dict, dt: float, env_id: str, config: dict | None):
     from stable_baselines3.common.callbacks import BaseCallback
 
     from agents.evaluation import evaluate
-    from agents.policies import FrameStackPolicy
+    from agents.training import policy_for_env
 
     def matches(success_rate: float, time_to_goal: float) -> bool:
         return success_rate >= target["success_rate"] and time_to_goal < target["time_to_goal"]
 
     class ReachedExpert(BaseCallback):
-        def _policy(self, env):   # the model, with its own frame history if it was trained on stacked frames
-            frames = int(getattr(self.model, "bjadwa_frames", 1))
-            return self.model if frames == 1 else FrameStackPolicy(self.model, env.observation_space)
+        def __init__(self) -> None:
+            super().__init__()
+            self.confirmations: list[dict] = []
+
+        def _policy(self, env):   # the model as load_policy would give it for this env
+            return policy_for_env(self.model, env)
 
         def _on_step(self) -> bool:
             ev = self.parent
@@ -312,9 +315,7 @@ def reached_expert(target: dict, dt: float, env_id: str, config: dict | None):
                                        "time_to_goal": agg["time_to_goal"]})
             return not confirmed
 
-    callback = ReachedExpert()
-    callback.confirmations = []
-    return callback
+    return ReachedExpert()
 
 
 def run_training(args, env_id: str, run: str, algo: str, steps: int, init, vf_warmup: int, hyperparams,
@@ -381,17 +382,17 @@ def stage_finetune(args) -> None:
         dt = float(env.unwrapped.dt) if hasattr(env.unwrapped, "dt") else 0.1
         bc = load_policy(bc_path)   # the bare model (a stacked clone is trained on a stacked env)
         env.close()
-        stop, target = None, None
+        stop, extra = None, {"stop_target": None}
         if args.stop_at_expert:
             target = stop_target(env_id, config, 2 if args.quick else STOP_EPISODES)
             stop = reached_expert(target, dt, env_id, config)
+            # the confirmations list fills while training, before run_training writes its entry
+            extra = {"stop_target": target, "stop_confirmations": stop.confirmations}
         # stopping at the expert gives "ppo_bc"; the whole budget (--no-stop) gives "ppo_bc_full"
         hyperparams = {**FINETUNE_HYPERPARAMS, **({"n_steps": 512} if args.quick else {})}
         run_training(args, env_id, "ppo_bc" if args.stop_at_expert else "ppo_bc_full", "ppo", args.ppo_steps,
                      init=bc, vf_warmup=args.vf_warmup, hyperparams=hyperparams, config=config, stop=stop,
-                     extra={"stop_target": target})
-        if stop is not None:
-            record_nested(args.out, ("training", name, "ppo_bc", "stop_confirmations"), stop.confirmations)
+                     extra=extra)
 
 
 def stop_target(env_id: str, config: dict | None, n_episodes: int) -> dict:

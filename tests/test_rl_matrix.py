@@ -141,14 +141,22 @@ def test_a_recipes_teacher_is_the_expert_with_its_overrides_over_the_scene_prese
 def test_ppo_bc_stops_only_when_the_expert_episodes_confirm_a_matching_curve_evaluation():
     from types import SimpleNamespace
 
+    import gymnasium as gym
+
+    import bjadwa_env  # noqa: F401
     from agents.expert import ExpertPolicy
     from benchmarks import rl
 
-    class StandStill:   # reaches no goal: every confirmation fails
+    env_id, config = "bjadwa/Mixed-v0", {"movers": 0}
+    env = gym.make(env_id, config=config)
+
+    class StandStill:   # a model with the env's spaces that reaches no goal: every confirmation fails
+        observation_space, action_space = env.observation_space, env.action_space
+
         def predict(self, obs, state=None, episode_start=None, deterministic=True):
             return np.zeros(2, dtype=np.float32), None
 
-    env_id, config = "bjadwa/Mixed-v0", {"movers": 0}
+    env.close()
     target = rl.stop_target(env_id, config, 2)                 # the expert on seeds 30000, 30001
     assert target["seed"] == 30_000 and target["success_rate"] == 1.0
     target["time_to_goal"] += 1.0                              # so the expert itself is faster than it
